@@ -1,0 +1,106 @@
+"""Benchmarks (not tests): speed and size figures beside the paper's.
+
+Run with ``make bench`` (which pins numpy/BLAS to one thread) or
+``voxgrasp bench --out docs/bench.md``.  Every time quoted is the median of
+``repeat`` runs in this process; the machine is shared and noisy, so compare
+figures measured in the same run.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .objects import OBJECTS, box, make_object
+from .shape_error import PAPER_SHAPE_ERROR, apply_shape_error
+from .voxel_model import VoxelConfig, build_voxel_model
+
+__all__ = ["run_bench", "median_time"]
+
+
+def median_time(fn, repeat: int) -> float:
+    """Median wall time of ``fn()`` over ``repeat`` runs (after one warm-up), seconds."""
+    fn()
+    ts = []
+    for _ in range(max(1, repeat)):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return float(np.median(ts))
+
+
+def _table(header: list[str], rows: list[list]) -> str:
+    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---:" if i else "---" for i in range(len(header))) + "|"]
+    out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def bench_voxel_objects(repeat: int) -> str:
+    """Table: each paper object, with the paper's shape error, at 5 and 10 mm."""
+    rows = []
+    for name, obj in OBJECTS.items():
+        cloud = make_object(name, seed=0, shape_error=PAPER_SHAPE_ERROR)
+        row = [name, f"{len(cloud):,}", obj.paper_points or "–"]
+        for v in (0.005, 0.010):
+            cfg = VoxelConfig(voxel_size=v)
+            m = build_voxel_model(cloud, cfg)
+            t = median_time(lambda: build_voxel_model(cloud, cfg), repeat)
+            row += [m.n_surface, m.n_solid, f"{t * 1e3:.2f}"]
+        row += [obj.paper_voxels or "–", obj.paper_time or "–"]
+        rows.append(row)
+    header = [
+        "object", "points in", "paper points",
+        "surface 5 mm", "solid 5 mm", "ms 5 mm",
+        "surface 10 mm", "solid 10 mm", "ms 10 mm",
+        "paper voxels", "paper planning s",
+    ]
+    return _table(header, rows)
+
+
+def bench_voxel_speed(repeat: int, quick: bool) -> str:
+    """Table: 1,000,000-point cloud and the 8,400-point box to a 5 mm model."""
+    rng = np.random.default_rng(0)
+    n_big = 100_000 if quick else 1_000_000
+    big = apply_shape_error(box(n_big, rng=rng), rng=rng)
+    small = make_object("box", seed=0, shape_error=PAPER_SHAPE_ERROR)
+    cfg = VoxelConfig(voxel_size=0.005)
+    rows = []
+    for label, cloud, target in ((f"box, {n_big:,} points", big, 0.300), ("box, 8,400 points", small, 0.005)):
+        m = build_voxel_model(cloud, cfg)
+        t = median_time(lambda: build_voxel_model(cloud, cfg), repeat)
+        rows.append([label, m.n_surface, m.n_solid, f"{t * 1e3:.2f}", f"≤ {target * 1e3:g}", "yes" if t <= target else "NO"])
+    return _table(["cloud (5 mm voxels, surface + solid)", "surface", "solid", "median ms", "target ms", "met"], rows)
+
+
+def run_bench(*, repeat: int = 7, out: str | os.PathLike | None = None, quick: bool = False) -> str:
+    """Run all benchmarks; return the markdown text and write it to ``out``."""
+    threads = {k: os.environ.get(k, "unset") for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+    head = [
+        "# voxgrasp benchmarks",
+        "",
+        f"voxgrasp {__version__}, Python {platform.python_version()}, numpy {np.__version__}, "
+        f"{platform.machine()}, {os.cpu_count()} cores; threads: "
+        + ", ".join(f"{k}={v}" for k, v in threads.items()),
+        f"Each time is the median of {repeat} runs after one warm-up. Reproduce: `make bench`.",
+        "",
+        "## Voxel model speed (issue: Foundation)",
+        "",
+        bench_voxel_speed(repeat, quick),
+        "",
+        "## Voxel model of the paper's objects, with the paper's shape error (seed 0)",
+        "",
+        bench_voxel_objects(repeat),
+        "",
+    ]
+    text = "\n".join(head)
+    if out:
+        from .formats import atomic_write
+
+        with atomic_write(Path(out), "w") as fh:
+            fh.write(text)
+    return text

@@ -1,0 +1,245 @@
+"""The ``voxgrasp`` command line.
+
+Every command prints a one-line reason and exits with code 2 on bad input
+(:class:`~voxgrasp.errors.VoxgraspError`); it never leaves a partial output
+file behind.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .errors import VoxgraspError
+
+log = logging.getLogger("voxgrasp")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not np.isfinite(x) or x <= 0:
+        raise argparse.ArgumentTypeError(f"must be positive: {text!r}")
+    return x
+
+
+def _voxel_config(args):
+    from dataclasses import replace
+
+    from .config import load_config
+
+    cfg = load_config(getattr(args, "config", None)).voxel
+    changes = {}
+    if getattr(args, "voxel", None) is not None:
+        changes["voxel_size"] = args.voxel
+    if getattr(args, "min_points", None) is not None:
+        changes["min_points"] = args.min_points
+    if getattr(args, "close_gaps", None) is not None:
+        changes["close_gaps"] = args.close_gaps
+    return replace(cfg, **changes) if changes else cfg
+
+
+def _emit(args, human: str, data: dict) -> None:
+    if getattr(args, "json", False):
+        print(json.dumps(data, indent=2))
+    else:
+        print(human)
+
+
+def cmd_voxelize(args) -> int:
+    from .formats import read_oriented_points
+    from .voxel_model import build_voxel_model, save_voxel_model
+
+    config = _voxel_config(args)
+    t0 = time.perf_counter()
+    cloud, report = read_oriented_points(args.input, units=args.units, mesh_points=args.mesh_points)
+    t_load = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    model = build_voxel_model(cloud, config)
+    t_vox = time.perf_counter() - t1
+    if args.out:
+        save_voxel_model(args.out, model)
+    data = {
+        "input": str(args.input),
+        "points_read": report.n_read,
+        "points_dropped_nonfinite": report.n_dropped_nonfinite,
+        "points_in": len(cloud),
+        "normals_estimated": report.normals_estimated,
+        "from_mesh": report.from_mesh,
+        "voxel_size_m": model.voxel_size,
+        "min_points": config.min_points,
+        "surface_voxels": model.n_surface,
+        "solid_voxels": model.n_solid,
+        "grid_shape": list(model.shape),
+        "load_s": round(t_load, 6),
+        "voxelize_s": round(t_vox, 6),
+        "warnings": list(model.warnings),
+        "out": args.out,
+    }
+    lines = []
+    if report.n_dropped_nonfinite:
+        lines.append(f"dropped {report.n_dropped_nonfinite} rows with NaN/inf")
+    if report.normals_estimated:
+        lines.append("normals: estimated (PCA, 16 neighbours), oriented away from the centroid")
+    lines += [
+        f"points in:      {len(cloud):,}",
+        f"voxel size:     {model.voxel_size * 1000:g} mm (min {config.min_points} points per voxel)",
+        f"surface voxels: {model.n_surface:,}",
+        f"solid voxels:   {model.n_solid:,}",
+        f"time:           {t_vox * 1000:.2f} ms (load {t_load * 1000:.1f} ms)",
+    ]
+    lines += [f"warning: {w}" for w in model.warnings]
+    if args.out:
+        lines.append(f"wrote {args.out}")
+    _emit(args, "\n".join(lines), data)
+    return 0
+
+
+def cmd_objects(args) -> int:
+    from .objects import OBJECTS
+
+    rows = [
+        {"name": o.name, "description": o.description, "paper_points": o.paper_points, "paper_voxels": o.paper_voxels}
+        for o in OBJECTS.values()
+    ]
+    human = "\n".join(f"{r['name']:<11} {r['description']}" for r in rows)
+    _emit(args, human, {"objects": rows})
+    return 0
+
+
+def cmd_object(args) -> int:
+    from .formats import write_oriented_points
+    from .objects import make_object
+    from .shape_error import ShapeError
+
+    se = None
+    if args.shape_error or args.thickness:
+        se = ShapeError(thickness=args.thickness) if args.shape_error else ShapeError(0.0, 0.0, 2.5, args.thickness)
+    cloud = make_object(args.name, seed=args.seed, shape_error=se)
+    write_oriented_points(args.out, cloud)
+    _emit(args, f"wrote {len(cloud):,} oriented points of {args.name} to {args.out}", {"name": args.name, "points": len(cloud), "out": args.out})
+    return 0
+
+
+def cmd_demo(args) -> int:
+    from .figures import plot_voxel_model
+    from .formats import atomic_write
+    from .objects import make_object
+    from .shape_error import PAPER_SHAPE_ERROR
+    from .voxel_model import VoxelConfig, build_voxel_model, save_voxel_model
+
+    out = Path(args.out)
+    cloud = make_object("box", seed=args.seed, shape_error=PAPER_SHAPE_ERROR)
+    config = VoxelConfig()
+    t0 = time.perf_counter()
+    model = build_voxel_model(cloud, config)
+    t_vox = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    png = out / "voxel_model.png"
+    plot_voxel_model(model, png, cloud=cloud, title="the paper's box (120 x 30 x 60 mm) with the paper's shape error")
+    t_fig = time.perf_counter() - t1
+    save_voxel_model(out / "voxel_model.npz", model)
+    summary = {
+        "voxgrasp": __version__,
+        "object": "box",
+        "shape_error": "paper (2.5 sigma = 5 mm, 10 deg, truncated)",
+        "seed": args.seed,
+        "points_in": len(cloud),
+        "voxel_size_m": model.voxel_size,
+        "surface_voxels": model.n_surface,
+        "solid_voxels": model.n_solid,
+        "voxelize_s": round(t_vox, 6),
+        "figure_s": round(t_fig, 3),
+        "files": [str(png), str(out / "voxel_model.npz"), str(out / "demo.json")],
+    }
+    with atomic_write(out / "demo.json", "w") as fh:
+        json.dump(summary, fh, indent=2)
+    human = (
+        f"box with shape error: {len(cloud):,} oriented points -> {model.n_surface} surface voxels, "
+        f"{model.n_solid} solid voxels ({model.voxel_size * 1000:g} mm) in {t_vox * 1000:.1f} ms\n"
+        f"wrote {png}, {out / 'voxel_model.npz'}, {out / 'demo.json'}"
+    )
+    _emit(args, human, summary)
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from .bench import run_bench
+
+    text = run_bench(repeat=args.repeat, out=args.out, quick=args.quick)
+    print(text)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="voxgrasp", description="Jaw-gripper grasp planning for unknown objects from oriented points.")
+    p.add_argument("--version", action="version", version=f"voxgrasp {__version__}")
+    p.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-vv for debug)")
+    p.add_argument("-q", "--quiet", action="store_true", help="only errors")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    s = sub.add_parser("voxelize", help="oriented points / mesh file -> voxel model")
+    s.add_argument("input", help="point cloud or mesh (.ply .pcd .xyz .csv .npy .npz .stl .obj)")
+    s.add_argument("--voxel", type=_positive_float, help="voxel edge in metres (default 0.005)")
+    s.add_argument("--min-points", type=int, help="keep voxels holding at least K points (default 3)")
+    s.add_argument("--close-gaps", type=int, help="closing iterations before filling the solid (default 1)")
+    s.add_argument("--units", default="m", choices=["m", "cm", "mm"], help="unit of the file's coordinates")
+    s.add_argument("--mesh-points", type=int, default=20_000, help="samples drawn from a mesh file")
+    s.add_argument("--config", help="TOML configuration file")
+    s.add_argument("--out", help="write the voxel model (.npz)")
+    s.add_argument("--json", action="store_true", help="machine-readable output")
+    s.set_defaults(func=cmd_voxelize)
+
+    s = sub.add_parser("objects", help="list the built-in test objects")
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=cmd_objects)
+
+    s = sub.add_parser("object", help="write a built-in test object as oriented points")
+    s.add_argument("name")
+    s.add_argument("--out", required=True, help="output file (.ply .pcd .xyz .csv .npy .npz)")
+    s.add_argument("--shape-error", action="store_true", help="add the paper's shape error")
+    s.add_argument("--thickness", type=float, default=0.0, help="SFM-like spread along the normal, metres")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=cmd_object)
+
+    s = sub.add_parser("demo", help="the main job on a built-in object: voxel model, picture and JSON")
+    s.add_argument("--out", default="demo-out", help="output folder")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=cmd_demo)
+
+    s = sub.add_parser("bench", help="speed and size figures beside the paper's; writes a markdown table")
+    s.add_argument("--repeat", type=int, default=7, help="runs per figure (the median is quoted)")
+    s.add_argument("--quick", action="store_true", help="fewer, smaller runs (for a smoke test)")
+    s.add_argument("--out", help="write the tables (markdown) here")
+    s.set_defaults(func=cmd_bench)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    level = logging.ERROR if args.quiet else (logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)]
+    logging.basicConfig(level=level, format="%(levelname)s: %(message)s")
+    try:
+        return args.func(args)
+    except VoxgraspError as exc:
+        print(f"voxgrasp: error: {exc.reason}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("voxgrasp: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,99 @@
+"""Configuration as frozen dataclasses, loaded from TOML.
+
+A configuration file has one table per part of the pipeline; every key is
+optional and defaults to the documented value::
+
+    [voxel]
+    voxel_size = 0.005   # m
+    min_points = 3
+    close_gaps = 1
+
+Unknown tables or keys are errors (a typo must not be silently ignored).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import tomllib
+from dataclasses import dataclass, field
+from typing import Any
+
+from .errors import VoxgraspError
+from .voxel_model import VoxelConfig
+
+__all__ = ["Config", "load_config", "config_from_dict", "config_to_dict"]
+
+
+@dataclass(frozen=True)
+class Config:
+    """The whole configuration.
+
+    Attributes
+    ----------
+    voxel : VoxelConfig
+    """
+
+    voxel: VoxelConfig = field(default_factory=VoxelConfig)
+
+
+def _build(cls: type, data: dict[str, Any], where: str):
+    """Instantiate dataclass ``cls`` from ``data``, checking keys and types."""
+    defaults = cls()
+    names = [f.name for f in dataclasses.fields(cls)]
+    unknown = set(data) - set(names)
+    if unknown:
+        raise VoxgraspError(f"unknown key(s) {', '.join(sorted(unknown))} in [{where or 'top level'}]; known: {', '.join(names)}")
+    kwargs = {}
+    for k, value in data.items():
+        default = getattr(defaults, k)
+        here = f"{where}.{k}" if where else k
+        if dataclasses.is_dataclass(default):
+            if not isinstance(value, dict):
+                raise VoxgraspError(f"[{here}] must be a table")
+            value = _build(type(default), value, here)
+        elif isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise VoxgraspError(f"{here} must be true or false, got {value!r}")
+        elif isinstance(default, int):
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise VoxgraspError(f"{here} must be an integer, got {value!r}")
+        elif isinstance(default, float):
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise VoxgraspError(f"{here} must be a number, got {value!r}")
+            value = float(value)
+        kwargs[k] = value
+    return cls(**kwargs)
+
+
+def config_from_dict(data: dict[str, Any]) -> Config:
+    """Build a :class:`Config` from nested dictionaries (as read from TOML)."""
+    return _build(Config, data, "")
+
+
+def config_to_dict(config: Any) -> dict[str, Any]:
+    """The configuration as plain nested dictionaries (for JSON output)."""
+    return dataclasses.asdict(config)
+
+
+def load_config(path: str | os.PathLike | None) -> Config:
+    """Read a TOML configuration file; ``None`` gives the defaults.
+
+    Raises
+    ------
+    VoxgraspError
+        Missing file, TOML syntax error, unknown keys, wrong types.
+    """
+    if path is None:
+        return Config()
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise VoxgraspError(f"{path}: no such configuration file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise VoxgraspError(f"{path}: not valid TOML ({exc})") from None
+    try:
+        return config_from_dict(data)
+    except VoxgraspError as exc:
+        raise VoxgraspError(f"{path}: {exc.reason}") from None
