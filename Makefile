@@ -19,10 +19,11 @@ demo: $(STAMP)
 	$(BIN)/voxgrasp demo --out $(OUT)
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	@$(BIN)/python -m pytest -q; rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "make test: pytest ran no tests" >&2; exit 1; fi; exit $$rc
 
 bench: $(STAMP)
-	$(BIN)/voxgrasp bench --out docs/bench.md
+	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 $(BIN)/voxgrasp bench --out docs/bench.md
 
 clean:
 	rm -rf $(VENV) $(OUT) build src/*.egg-info .pytest_cache

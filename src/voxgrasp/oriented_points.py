@@ -111,7 +111,7 @@ def drop_nonfinite(points: np.ndarray, normals: np.ndarray | None = None) -> tup
     ok = np.isfinite(points).all(axis=1)
     if normals is not None:
         ok &= np.isfinite(normals).all(axis=1)
-        ok &= np.linalg.norm(np.nan_to_num(normals), axis=1) > 1e-12
+        ok[ok] = np.linalg.norm(normals[ok], axis=1) > 1e-12
     n_dropped = int((~ok).sum())
     return points[ok], (normals[ok] if normals is not None else None), n_dropped
 

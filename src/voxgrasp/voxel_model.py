@@ -29,17 +29,18 @@ collision.  Hollows and concavities that are open to the outside are reached
 by the flood and stay empty.
 
 Holes in the surface.  The thin model is one voxel thick, and a single
-empty voxel in it (sampling gaps, an unseen patch, a thick SFM
-shell with gaps) would let a face-connected flood in, leaving only the shell
-as "solid".  The flood therefore runs against the surface voxels after a
-morphological closing with ``close_gaps`` iterations (default 1: gaps up to
-2 voxels wide are sealed; ``scipy.ndimage.binary_closing``).  The same
-closing also seals open hollows narrower than ``2·close_gaps`` voxels (10 mm
-at 5 mm voxels) in the *solid* — a finger cannot enter them anyway — while the
-surface voxels, from which contact is counted, are never changed.  Set
-``close_gaps=0`` for the paper's plain fill.  Wider gaps still leak; that is
-reported (a warning in ``warnings`` when nothing inside was filled for a model
-more than 2 voxels thick) rather than hidden.
+empty voxel in it (a sampling gap, an unseen patch, a thick SFM shell with
+gaps) lets a face-connected flood in, leaving only the shell as "solid".
+With ``close_gaps="auto"`` (the default) the plain fill is tried first; when
+a morphological closing of the occupied voxels (``scipy.ndimage``) encloses
+much more than the plain fill did (more than twice its interior, plus 8
+voxels), the plain fill leaked and the smallest closing that seals (1, then 2
+iterations: gaps up to 2 or 4 voxels) is used instead, with a warning.  A
+sealed model also has open hollows narrower than the sealed gap filled in
+its *solid*; the surface voxels, from which contact is counted, are never
+changed.  ``close_gaps=0`` is the paper's plain fill; an integer forces that
+many iterations.  Gaps too wide to seal are reported (a warning when nothing
+inside was filled for a model more than 2 voxels thick) rather than hidden.
 """
 
 from __future__ import annotations
@@ -58,6 +59,7 @@ from .oriented_points import OrientedPoints
 __all__ = ["VoxelConfig", "VoxelModel", "build_voxel_model", "check_cloud", "save_voxel_model", "load_voxel_model"]
 
 _FACE_CONNECTIVITY = ndimage.generate_binary_structure(3, 1)
+_CUBE = ndimage.generate_binary_structure(3, 3)  # closing: seals holes in sheets, at edges and corners too
 _DENSE_CELL_LIMIT = 16_000_000  # grids up to this many cells are counted with bincount
 
 
@@ -71,9 +73,11 @@ class VoxelConfig:
         Voxel edge, metres (paper: 0.005 or 0.010).
     min_points : int
         Keep voxels holding at least this many oriented points ("several").
-    close_gaps : int
-        Morphological closing iterations applied to the surface voxels before
-        filling (0: none).  See module notes on holes.
+    close_gaps : int or "auto"
+        Morphological closing iterations applied to the occupied voxels before
+        the flood fill (0: the paper's plain fill).  ``"auto"`` (default) uses
+        the plain fill unless it leaked, then the smallest closing (1 or 2)
+        that seals the surface.  See module notes on holes.
     max_extent : float
         Largest plausible object size, metres; a bigger cloud is rejected as
         most likely given in the wrong units.
@@ -83,7 +87,7 @@ class VoxelConfig:
 
     voxel_size: float = 0.005
     min_points: int = 3
-    close_gaps: int = 1
+    close_gaps: int | str = "auto"
     max_extent: float = 1.0
     min_extent: float = 0.005
 
@@ -94,8 +98,8 @@ class VoxelConfig:
             raise VoxgraspError(f"voxel size {self.voxel_size} m is larger than a hand-held object; sizes are in metres (e.g. 0.005)")
         if int(self.min_points) != self.min_points or self.min_points < 1:
             raise VoxgraspError(f"min_points must be a positive integer, got {self.min_points}")
-        if self.close_gaps < 0:
-            raise VoxgraspError("close_gaps must be >= 0")
+        if self.close_gaps != "auto" and not (isinstance(self.close_gaps, int) and not isinstance(self.close_gaps, bool) and self.close_gaps >= 0):
+            raise VoxgraspError(f"close_gaps must be 'auto' or an integer >= 0, got {self.close_gaps!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -123,6 +127,8 @@ class VoxelModel:
         Length of the mean normal before re-normalising, in [0, 1].
     n_points : int
         Oriented points the model was built from.
+    close_gaps_used : int
+        Closing iterations the fill used (see :class:`VoxelConfig`).
     warnings : tuple of str
         Things the user should know (e.g. a leaky surface).
     """
@@ -135,6 +141,7 @@ class VoxelModel:
     surface_counts: np.ndarray
     normal_consistency: np.ndarray
     n_points: int
+    close_gaps_used: int = 0
     warnings: tuple[str, ...] = field(default=())
 
     @property
@@ -217,6 +224,27 @@ def check_cloud(cloud: OrientedPoints, config: VoxelConfig) -> None:
         raise VoxgraspError("the cloud is flat (zero thickness): a single surface has no solid to grasp")
 
 
+def _fill(seen: np.ndarray, kept: np.ndarray, close_gaps: int) -> np.ndarray:
+    """Solid = not reached by a face-connected flood from the grid corner.
+
+    The flood is stopped by every voxel holding any point (the *wall*, after
+    ``close_gaps`` closing iterations).  Wall voxels that are not surface
+    voxels — voxels holding too few points, voxels the closing added — are
+    *fuzz*: where fuzz faces the outside it is peeled off (up to
+    ``close_gaps + 1`` layers, a geodesic dilation of the outside within the
+    fuzz), so stray points and the closing do not fatten the solid; fuzz deeper
+    inside stays solid.
+    """
+    wall = seen
+    if close_gaps:
+        wall = ndimage.binary_closing(seen, structure=_CUBE, iterations=close_gaps) | seen
+    labels, _ = ndimage.label(~wall, structure=_FACE_CONNECTIVITY)
+    outside = labels == labels[0, 0, 0]
+    fuzz = wall & ~kept
+    outside = ndimage.binary_dilation(outside, structure=_FACE_CONNECTIVITY, iterations=close_gaps + 1, mask=outside | fuzz)
+    return ~outside
+
+
 def build_voxel_model(cloud: OrientedPoints, config: VoxelConfig = VoxelConfig()) -> VoxelModel:
     """Build the voxel model of an oriented-point cloud.
 
@@ -239,7 +267,7 @@ def build_voxel_model(cloud: OrientedPoints, config: VoxelConfig = VoxelConfig()
     v = float(config.voxel_size)
     p, nrm = cloud.points, cloud.normals
     idx = np.floor(p * (1.0 / v) + 0.5).astype(np.int64)
-    pad = 1 + int(config.close_gaps)
+    pad = 3  # room for up to 2 closing iterations and the outside flood
     lo = idx.min(axis=0) - pad
     shape = tuple(int(s) for s in idx.max(axis=0) - lo + 1 + pad)
     ncell = shape[0] * shape[1] * shape[2]
@@ -270,29 +298,34 @@ def build_voxel_model(cloud: OrientedPoints, config: VoxelConfig = VoxelConfig()
     normals = np.divide(mean, consistency[:, None], out=np.zeros_like(mean), where=consistency[:, None] > 1e-12)
     surface_index = np.column_stack(np.unravel_index(keep_lin, shape)).astype(np.int64)
 
-    # The flood is stopped by every voxel that holds any point (evidence of
-    # surface), after sealing small gaps; voxels with too few points are then
-    # left out of the solid unless enclosed by the rest.
     kept = np.zeros(ncell, bool)
     kept[keep_lin] = True
     kept = kept.reshape(shape)
     seen = np.zeros(ncell, bool)
     seen[seen_lin] = True
     seen = seen.reshape(shape)
-    wall = seen
-    if config.close_gaps:
-        wall = ndimage.binary_closing(seen, structure=_FACE_CONNECTIVITY, iterations=config.close_gaps) | seen
-    labels, _ = ndimage.label(~wall, structure=_FACE_CONNECTIVITY)
-    enclosed = labels != labels[0, 0, 0]
-    solid = enclosed & (kept | ~seen)
-
-    warnings: list[str] = []
-    filled = int(solid.sum()) - len(keep_lin)
     span = surface_index.max(axis=0) - surface_index.min(axis=0) + 1
-    if filled == 0 and span.min() > 2:
+    warnings: list[str] = []
+    if config.close_gaps == "auto":
+        solid, used = _fill(seen, kept, 0), 0
+        interior = int(solid.sum()) - len(keep_lin)
+        for iterations in (1, 2):
+            sealed = _fill(seen, kept, iterations)
+            if int(sealed.sum()) - len(keep_lin) <= 2 * interior + 8:
+                break  # closing adds only its own sealing: the plain fill did not leak
+            solid, used, interior = sealed, iterations, int(sealed.sum()) - len(keep_lin)
+        if used:
+            warnings.append(
+                f"the surface had holes; sealed them with {used} closing iteration(s) before filling "
+                f"(open hollows narrower than {2 * used} voxels are filled in the solid)"
+            )
+    else:
+        used = int(config.close_gaps)
+        solid = _fill(seen, kept, used)
+    if int(solid.sum()) == len(keep_lin) and span.min() > 2:
         warnings.append(
             "the surface has holes: the flood fill reached the inside, so the solid is only the shell "
-            "(try close_gaps=1 or a larger voxel)"
+            "(try a larger voxel or close_gaps)"
         )
     return VoxelModel(
         voxel_size=v,
@@ -303,6 +336,7 @@ def build_voxel_model(cloud: OrientedPoints, config: VoxelConfig = VoxelConfig()
         surface_counts=counts.astype(np.int64),
         normal_consistency=np.minimum(consistency, 1.0),
         n_points=len(cloud),
+        close_gaps_used=used,
         warnings=tuple(warnings),
     )
 
@@ -323,6 +357,7 @@ def save_voxel_model(path: str | os.PathLike, model: VoxelModel) -> None:
             surface_counts=model.surface_counts,
             normal_consistency=model.normal_consistency,
             n_points=np.array(model.n_points),
+            close_gaps_used=np.array(model.close_gaps_used),
             warnings=np.array(list(model.warnings), dtype=str),
         )
 
@@ -342,6 +377,7 @@ def load_voxel_model(path: str | os.PathLike) -> VoxelModel:
                 surface_counts=z["surface_counts"],
                 normal_consistency=z["normal_consistency"],
                 n_points=int(z["n_points"]),
+                close_gaps_used=int(z["close_gaps_used"]),
                 warnings=tuple(str(w) for w in z["warnings"]),
             )
     except VoxgraspError:
