@@ -51,12 +51,15 @@ def bench_voxel_objects(repeat: int) -> str:
             m = build_voxel_model(cloud, cfg)
             t = median_time(lambda: build_voxel_model(cloud, cfg), repeat)
             row += [m.n_surface, m.n_solid, f"{t * 1e3:.2f}"]
+        exact = make_object(name, seed=0)
+        row += [build_voxel_model(exact, VoxelConfig(voxel_size=v)).n_surface for v in (0.005, 0.010)]
         row += [obj.paper_voxels or "–", obj.paper_time or "–"]
         rows.append(row)
     header = [
         "object", "points in", "paper points",
         "surface 5 mm", "solid 5 mm", "ms 5 mm",
         "surface 10 mm", "solid 10 mm", "ms 10 mm",
+        "surface 5 mm, no error", "surface 10 mm, no error",
         "paper voxels", "paper planning s",
     ]
     return _table(header, rows)

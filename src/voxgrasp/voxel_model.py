@@ -192,8 +192,13 @@ class VoxelModel:
         return self.n_solid - self.n_surface
 
 
-def check_cloud(cloud: OrientedPoints, config: VoxelConfig) -> None:
+def check_cloud(cloud: OrientedPoints, config: VoxelConfig) -> tuple[np.ndarray, np.ndarray]:
     """Reject clouds that cannot be a hand-held object, with a reason.
+
+    Returns
+    -------
+    lo, hi : ndarray, shape (3,)
+        Axis-aligned bounds of the cloud, metres.
 
     Raises
     ------
@@ -207,7 +212,8 @@ def check_cloud(cloud: OrientedPoints, config: VoxelConfig) -> None:
     if n < config.min_points:
         raise VoxgraspError(f"the cloud has {n} points, fewer than the {config.min_points} a voxel needs to be kept")
     p = cloud.points
-    ext = p.max(axis=0) - p.min(axis=0)
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    ext = hi - lo
     size = float(ext.max())
     if size == 0.0:
         raise VoxgraspError(f"all {n} points are identical: no shape to grasp")
@@ -222,6 +228,7 @@ def check_cloud(cloud: OrientedPoints, config: VoxelConfig) -> None:
     thickness = 2 * np.sqrt(max(np.linalg.eigvalsh(cov)[0], 0.0))
     if thickness < 1e-6 * size:
         raise VoxgraspError("the cloud is flat (zero thickness): a single surface has no solid to grasp")
+    return lo, hi
 
 
 def _fill(seen: np.ndarray, kept: np.ndarray, close_gaps: int) -> np.ndarray:
@@ -263,13 +270,15 @@ def build_voxel_model(cloud: OrientedPoints, config: VoxelConfig = VoxelConfig()
     VoxgraspError
         See :func:`check_cloud`; also when no voxel holds ``min_points``.
     """
-    check_cloud(cloud, config)
+    p_lo, p_hi = check_cloud(cloud, config)
     v = float(config.voxel_size)
+    inv_v = 1.0 / v
     p, nrm = cloud.points, cloud.normals
-    idx = np.floor(p * (1.0 / v) + 0.5).astype(np.int64)
+    idx = np.floor(p * inv_v + 0.5).astype(np.int64)
     pad = 3  # room for up to 2 closing iterations and the outside flood
-    lo = idx.min(axis=0) - pad
-    shape = tuple(int(s) for s in idx.max(axis=0) - lo + 1 + pad)
+    # floor(x / v + 0.5) is monotonic, so the bounds of idx are those of the points
+    lo = np.floor(p_lo * inv_v + 0.5).astype(np.int64) - pad
+    shape = tuple(int(s) for s in np.floor(p_hi * inv_v + 0.5).astype(np.int64) - lo + 1 + pad)
     ncell = shape[0] * shape[1] * shape[2]
     rel = idx - lo
     lin = (rel[:, 0] * shape[1] + rel[:, 1]) * shape[2] + rel[:, 2]

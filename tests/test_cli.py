@@ -1,0 +1,124 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from voxgrasp.cli import main
+from voxgrasp.formats import write_oriented_points
+from voxgrasp.objects import make_object
+
+
+def run(args, capsys):
+    code = main(args)
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+@pytest.fixture
+def box_ply(tmp_path):
+    path = tmp_path / "box.ply"
+    write_oriented_points(path, make_object("box", seed=0))
+    return path
+
+
+def test_voxelize_prints_counts_and_writes_model(tmp_path, box_ply, capsys):
+    out = tmp_path / "model.npz"
+    code, text, err = run(["voxelize", str(box_ply), "--out", str(out)], capsys)
+    assert code == 0 and err == ""
+    assert "points in:      8,400" in text and "surface voxels:" in text and "solid voxels:" in text and "time:" in text
+    assert out.exists()
+
+
+def test_voxelize_json_and_units(tmp_path, capsys):
+    path = tmp_path / "box_mm.xyz"
+    c = make_object("box", seed=0)
+    np.savetxt(path, np.hstack([c.points * 1000, c.normals]))
+    code, text, _ = run(["voxelize", str(path), "--units", "mm", "--voxel", "0.01", "--json"], capsys)
+    data = json.loads(text)
+    assert code == 0 and data["points_in"] == 8400 and data["voxel_size_m"] == 0.01 and data["surface_voxels"] > 100
+
+
+def test_millimetres_read_as_metres_is_explained(tmp_path, capsys):
+    path = tmp_path / "box_mm.xyz"
+    c = make_object("box", seed=0)
+    np.savetxt(path, np.hstack([c.points * 1000, c.normals]))
+    out = tmp_path / "m.npz"
+    code, text, err = run(["voxelize", str(path), "--out", str(out)], capsys)
+    assert code == 2 and text == ""
+    assert err.startswith("voxgrasp: error:") and "--units mm" in err and err.count("\n") == 1
+    assert not out.exists() and list(tmp_path.iterdir()) == [path]
+
+
+@pytest.mark.parametrize(
+    "content, name, message",
+    [
+        (b"", "e.ply", "empty"),
+        (b"garbage\x00\x01", "g.ply", "corrupt|cannot parse"),
+        (b"1 2 3\n", "x.dat", "unknown file type"),
+        (b"nan nan nan\n", "n.xyz", "NaN"),
+        (b"0 0 0 0 0 1\n" * 50, "same.xyz", "identical"),
+    ],
+)
+def test_bad_input_exit_code_2_one_line_no_output(tmp_path, capsys, content, name, message):
+    import re
+
+    path = tmp_path / name
+    path.write_bytes(content)
+    out = tmp_path / "m.npz"
+    code, text, err = run(["voxelize", str(path), "--out", str(out)], capsys)
+    assert code == 2 and re.search(message, err) and err.count("\n") == 1 and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_nan_rows_are_reported(tmp_path, capsys):
+    c = make_object("box", seed=0)
+    arr = np.hstack([c.points, c.normals])
+    arr[:7, 0] = np.nan
+    path = tmp_path / "c.npy"
+    np.save(path, arr)
+    code, text, _ = run(["voxelize", str(path)], capsys)
+    assert code == 0 and "dropped 7 rows with NaN/inf" in text
+
+
+def test_config_file(tmp_path, box_ply, capsys):
+    cfg = tmp_path / "cfg.toml"
+    cfg.write_text("[voxel]\nvoxel_size = 0.01\nmin_points = 2\n")
+    code, text, _ = run(["voxelize", str(box_ply), "--config", str(cfg), "--json"], capsys)
+    data = json.loads(text)
+    assert data["voxel_size_m"] == 0.01 and data["min_points"] == 2
+    cfg.write_text("[voxel]\nvoxel_sise = 0.01\n")
+    code, _, err = run(["voxelize", str(box_ply), "--config", str(cfg)], capsys)
+    assert code == 2 and "voxel_sise" in err
+
+
+def test_objects_and_object_export(tmp_path, capsys):
+    code, text, _ = run(["objects"], capsys)
+    assert code == 0 and all(n in text for n in ("box", "hollow_box", "ellipsoid", "sphere", "cylinders", "bottle"))
+    out = tmp_path / "b.pcd"
+    code, text, _ = run(["object", "bottle", "--out", str(out), "--shape-error"], capsys)
+    assert code == 0 and out.exists()
+    code, _, err = run(["object", "teapot", "--out", str(tmp_path / "t.ply")], capsys)
+    assert code == 2 and "unknown object" in err and not (tmp_path / "t.ply").exists()
+
+
+def test_demo_writes_picture_and_json(tmp_path, capsys):
+    code, text, _ = run(["demo", "--out", str(tmp_path / "d")], capsys)
+    assert code == 0
+    data = json.loads((tmp_path / "d" / "demo.json").read_text())
+    assert data["points_in"] == 8400 and data["surface_voxels"] > 500
+    assert (tmp_path / "d" / "voxel_model.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_console_script_runs_as_a_process(tmp_path):
+    # the installed entry point, not just main(): exit code and stderr as a user sees them
+    exe = [sys.executable, "-m", "voxgrasp.cli"]
+    r = subprocess.run(exe + ["voxelize", str(tmp_path / "missing.ply")], capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.strip().endswith("no such file") and "Traceback" not in r.stderr
+
+
+def test_bench_quick_writes_tables(tmp_path, capsys):
+    out = tmp_path / "bench.md"
+    code, text, _ = run(["bench", "--quick", "--repeat", "1", "--out", str(out)], capsys)
+    assert code == 0 and "| box |" in out.read_text() and "paper voxels" in text
