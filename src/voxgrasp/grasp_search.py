@@ -1,0 +1,504 @@
+"""Candidate search over every surface voxel and hand rotation (paper §IV.C).
+
+For every surface voxel P1 (normal ``n``) and every rotation ξ of the hand
+about ``n`` (step ``rotation_step``), finger 1's pad is laid on P1, parallel
+to the surface, and the hand closes along ``-n`` until finger 2 meets the
+counter side of the object.
+
+How a candidate is evaluated
+----------------------------
+Work in P1's closing frame: depth ``d`` along the closing axis ``y = -n``
+and the plane perpendicular to it, cut into cells of one voxel.  Every
+surface voxel near P1 falls into one cell; each cell keeps its nearest
+(``dmin``) and farthest (``dmax``) depth — the object's extent along the
+closing axis in that column — and whether a voxel facing pad 1 (resp. pad 2)
+lies within ``contact_depth`` of that end.
+
+* The pad footprint for rotation ξ is the 60 × 30 mm rectangle centred on P1,
+  its length along the approach axis; cells are weighted by the fraction of
+  their area inside it (so an axis-aligned pad on a flat face covers exactly
+  pad-area / voxel-area voxels).
+* Pad 1 rests at ``d_front`` = the smallest ``dmin`` under the footprint; it
+  must be P1's own plane (``d_front ≥ -contact_depth``), else finger 1 would
+  touch the object elsewhere first (reason ``blocked``).
+* Pad 2 stops at ``d_back`` = the largest ``dmax`` under the footprint; the
+  opening width is ``d_back - d_front + voxel`` (outer voxel faces).
+* Contact S1 (S2) is the footprint area of the cells whose near (far) end is
+  within ``contact_depth`` of the pad and holds a voxel whose normal faces
+  the pad within ``normal_tolerance``.  When fewer than half the touching
+  cells face their pad, the candidate is rejected (``normals``).
+* The hand (fingers, palm; :mod:`voxgrasp.hand`) moves in from
+  ``approach_distance`` back along the approach axis.  It collides when a cell
+  behind the pads, under the palm's cross-section, holds solid within the
+  palm's span along the closing axis (``collision``); columns are taken as
+  solid between their ``dmin`` and ``dmax``, which is conservative for
+  concave columns.
+* No part of the hand, at the grasp or at the pre-grasp pose, may go below the
+  support plane (``support``).
+
+Rotations ξ are measured from the approach direction closest to straight
+down (``-z`` projected onto the pad plane), so a top-down approach is always
+one of the rotations tried.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from .errors import VoxgraspError
+from .hand import HandConfig
+from .voxel_model import VoxelModel
+
+__all__ = ["SearchConfig", "Candidates", "REASONS", "search_candidates", "closing_basis"]
+
+#: Rejection reasons, by code.  0 is feasible.
+REASONS: dict[int, str] = {
+    0: "feasible",
+    1: "blocked: finger 1 would touch the object before reaching P1",
+    2: "too wide: the object is wider than the maximum opening along the closing axis",
+    3: "normals: the contact voxels' normals do not face the pads",
+    4: "small contact: a pad's contact area is below the minimum",
+    5: "collision: the palm or fingers pass through the object on the way in",
+    6: "support: part of the hand would go below the support plane",
+    7: "unreliable normal at P1 (normals in its voxel disagree)",
+    8: "unbalanced: all of the object hangs on one side of the grasp axis (F2 = inf)",
+}
+REASON_KEYS = {0: "feasible", 1: "blocked", 2: "too_wide", 3: "normals", 4: "small_contact", 5: "collision", 6: "support", 7: "unreliable_normal", 8: "unbalanced"}
+
+
+@dataclass(frozen=True)
+class SearchConfig:
+    """Options of the candidate search.
+
+    Attributes
+    ----------
+    rotation_step_deg : float
+        Step of the hand rotation ξ about P1's normal, degrees (360 must be a multiple).
+    contact_depth : float
+        Voxels within this depth of a pad touch it, in voxel edges (default
+        1.5: the outermost voxel layer and the next, with slack for a normal
+        tilted by a few degrees across the pad — a noisy surface is two voxel
+        layers thick).
+    normal_tolerance_deg : float
+        A contact voxel faces its pad when its normal is within this angle of
+        the pad's normal, degrees.
+    min_contact_area : float
+        Smallest contact area of either pad, m².
+    min_normal_consistency : float
+        P1s whose averaged normal is shorter than this (0–1) are skipped.
+    support_z : float or None
+        Height of the support plane (desk), m; ``None``: the lowest surface voxel centre.
+    support_margin : float
+        The hand must stay this far above the support plane, m.
+    vertical_tolerance_deg : float
+        Grasp axes this close to vertical get F2 = 1 (see :mod:`voxgrasp.gravity_balance`).
+    """
+
+    rotation_step_deg: float = 10.0
+    contact_depth: float = 1.5
+    normal_tolerance_deg: float = 30.0
+    min_contact_area: float = 1.0e-4
+    min_normal_consistency: float = 0.5
+    support_z: float | None = None
+    support_margin: float = 0.0
+    vertical_tolerance_deg: float = 10.0
+
+    def __post_init__(self) -> None:
+        k = 360.0 / self.rotation_step_deg if self.rotation_step_deg > 0 else 0.0
+        if not (self.rotation_step_deg > 0 and abs(k - round(k)) < 1e-9):
+            raise VoxgraspError(f"rotation step must divide 360 degrees, got {self.rotation_step_deg}")
+        if not 0 < self.normal_tolerance_deg < 90:
+            raise VoxgraspError("normal tolerance must be between 0 and 90 degrees")
+        if self.contact_depth <= 0 or self.min_contact_area < 0:
+            raise VoxgraspError("contact_depth must be positive and min_contact_area non-negative")
+
+    @property
+    def n_rotations(self) -> int:
+        """Number of rotations ξ tried per surface voxel."""
+        return int(round(360.0 / self.rotation_step_deg))
+
+
+@dataclass(frozen=True, eq=False)
+class Candidates:
+    """Every (P1, ξ) candidate of a search, feasible or not.
+
+    All arrays have shape (M, K): M surface voxels × K rotations (vectors add
+    a trailing 3).
+
+    Attributes
+    ----------
+    reason : ndarray of int8
+        0 feasible, else a key of :data:`REASONS`.
+    width : ndarray
+        Opening width between the pad surfaces, m (NaN where not computed).
+    s1, s2 : ndarray
+        Contact areas of pad 1 and pad 2, m².
+    c1, c2 : ndarray, shape (M, K, 3)
+        Centres of the contact patches, m, object frame.
+    hand2obj : ndarray, shape (M, K, 4, 4)
+        Hand poses (see :mod:`voxgrasp.hand` for the frame).
+    xi : ndarray, shape (K,)
+        The rotations, radians.
+    support_z : float
+        Support plane used, m.
+    seconds : float
+        Wall time of the search.
+    """
+
+    reason: np.ndarray
+    width: np.ndarray
+    s1: np.ndarray
+    s2: np.ndarray
+    c1: np.ndarray
+    c2: np.ndarray
+    hand2obj: np.ndarray
+    xi: np.ndarray
+    support_z: float
+    seconds: float
+
+    @property
+    def feasible(self) -> np.ndarray:
+        """Boolean mask (M, K) of feasible candidates."""
+        return self.reason == 0
+
+    def counts_by_reason(self) -> dict[str, int]:
+        """How many candidates ended with each reason (feasible included)."""
+        codes, counts = np.unique(self.reason, return_counts=True)
+        return {REASON_KEYS[int(c)]: int(n) for c, n in zip(codes, counts)}
+
+
+def closing_basis(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The closing axis and the in-plane basis of rotation ξ = 0, per normal.
+
+    Parameters
+    ----------
+    normals : ndarray, shape (M, 3)
+        Outward unit normals at P1.
+
+    Returns
+    -------
+    e : ndarray, shape (M, 3)
+        Closing axis, ``-normal``.
+    u : ndarray, shape (M, 3)
+        Approach direction of ξ = 0: straight down (-z) projected onto the pad
+        plane; the object-frame x axis projected, where the normal is vertical.
+    w : ndarray, shape (M, 3)
+        ``e × u``; the approach for rotation ξ is ``cos ξ u + sin ξ w``.
+    """
+    e = -np.asarray(normals, dtype=np.float64)
+    down = np.array([0.0, 0.0, -1.0])
+    g = down - (e @ down)[:, None] * e
+    flat = np.linalg.norm(g, axis=1) < 1e-6
+    if flat.any():
+        x = np.array([1.0, 0.0, 0.0])
+        g[flat] = x - (e[flat] @ x)[:, None] * e[flat]
+    u = g / np.linalg.norm(g, axis=1, keepdims=True)
+    w = np.cross(e, u)
+    return e, u, w
+
+
+@functools.lru_cache(maxsize=32)
+def _cell_lists(hand: HandConfig, v: float, K: int, H: int, sub: int = 8):
+    """Per rotation, the cells of the pad footprint (with area weights) and of the palm's sweep.
+
+    Pure function of its (hashable) arguments, memoised: plans with the same
+    hand, voxel size and rotation step share it.
+    """
+    L, W = hand.pad_length, hand.pad_width
+    a_lo = -L / 2 - hand.palm_depth - hand.approach_distance
+    off = (np.arange(sub) + 0.5) / sub - 0.5
+    oi, oj = (g.ravel() for g in np.meshgrid(off, off, indexing="ij"))
+    hf = int(np.ceil(np.hypot(L, W) / 2 / v)) + 1  # the footprint lies within this many cells of P1
+    fi = np.arange(-hf, hf + 1)
+    FI, FJ = (g.ravel() for g in np.meshgrid(fi, fi, indexing="ij"))
+    S = (FI[:, None] + oi[None]) * v  # sub-samples of every footprint cell
+    T = (FJ[:, None] + oj[None]) * v
+    idx = np.arange(-H, H + 1)
+    I, J = (g.ravel() for g in np.meshgrid(idx, idx, indexing="ij"))
+    fp_ptr, fp_i, fp_j, fp_w = [0], [], [], []
+    pm_ptr, pm_i, pm_j = [0], [], []
+    for k in range(K):
+        xi = 2 * np.pi * k / K
+        c, s = np.cos(xi), np.sin(xi)
+        alpha = S * c + T * s
+        beta = S * s - T * c
+        weight = ((np.abs(alpha) <= L / 2 + 1e-12) & (np.abs(beta) <= W / 2 + 1e-12)).mean(axis=1)
+        keep = weight > 0
+        fp_i.append(FI[keep]); fp_j.append(FJ[keep]); fp_w.append(weight[keep])
+        fp_ptr.append(fp_ptr[-1] + int(keep.sum()))
+        ac = (I * c + J * s) * v
+        bc = (I * s - J * c) * v
+        palm = (ac < -L / 2 - 1e-12) & (ac >= a_lo) & (np.abs(bc) <= hand.palm_width / 2 + 1e-12)
+        pm_i.append(I[palm]); pm_j.append(J[palm])
+        pm_ptr.append(pm_ptr[-1] + int(palm.sum()))
+    cat = lambda xs, dt: np.ascontiguousarray(np.concatenate(xs), dtype=dt)  # noqa: E731
+    out = (
+        np.array(fp_ptr, np.int64), cat(fp_i, np.int64), cat(fp_j, np.int64), cat(fp_w, np.float64),
+        np.array(pm_ptr, np.int64), cat(pm_i, np.int64), cat(pm_j, np.int64),
+    )
+    for arr in out:
+        arr.setflags(write=False)
+    return out
+
+
+@numba.njit(cache=True)
+def _search_kernel(
+    centres, normals, consistency, order, bucket_keys, bucket_of, nb_offsets,
+    e_all, u_all, w_all,
+    v, H, K, fp_ptr, fp_i, fp_j, fp_w, pm_ptr, pm_i, pm_j,
+    L, W, max_open, T, Pd, Pw, clear, D_app,
+    cd, cos_tol, min_area, min_consistency, z_floor,
+    reason, width_out, s1_out, s2_out, c1_out, c2_out, dfront_out,
+):
+    M = centres.shape[0]
+    side = 2 * H + 1
+    ncell = side * side
+    stamp = np.full(ncell, -1, np.int64)
+    fstamp = np.full(ncell, -1, np.int64)
+    bstamp = np.full(ncell, -1, np.int64)
+    dmin = np.zeros(ncell)
+    dmax = np.zeros(ncell)
+    tmp_c = np.empty(M, np.int64)
+    tmp_d = np.empty(M)
+    tmp_f = np.empty(M, np.int8)
+    c0 = H * side + H
+    inv_v = 1.0 / v
+    Ph = max_open / 2 + T
+    va = v * v
+    for p in range(M):
+        if consistency[p] < min_consistency:
+            for k in range(K):
+                reason[p, k] = 7
+            continue
+        ex, ey, ez = e_all[p, 0], e_all[p, 1], e_all[p, 2]
+        ux, uy, uz = u_all[p, 0], u_all[p, 1], u_all[p, 2]
+        wx, wy, wz = w_all[p, 0], w_all[p, 1], w_all[p, 2]
+        px, py, pz = centres[p, 0], centres[p, 1], centres[p, 2]
+        # pass 1: the columns under the hand
+        nt = 0
+        bkey = bucket_of[p]
+        for o in range(nb_offsets.shape[0]):
+            key = bkey + nb_offsets[o]
+            lo = np.searchsorted(bucket_keys, key)
+            hi = np.searchsorted(bucket_keys, key, side="right")
+            for r in range(lo, hi):
+                q = order[r]
+                rx = centres[q, 0] - px
+                ry = centres[q, 1] - py
+                rz = centres[q, 2] - pz
+                # cell index shifted by H so that int() truncation is a floor
+                fi = (rx * ux + ry * uy + rz * uz) * inv_v + H + 0.5
+                if fi < 0.0 or fi >= side:
+                    continue
+                fj = (rx * wx + ry * wy + rz * wz) * inv_v + H + 0.5
+                if fj < 0.0 or fj >= side:
+                    continue
+                d = rx * ex + ry * ey + rz * ez
+                c = int(fi) * side + int(fj)
+                if stamp[c] != p:
+                    stamp[c] = p
+                    dmin[c] = d
+                    dmax[c] = d
+                else:
+                    if d < dmin[c]:
+                        dmin[c] = d
+                    if d > dmax[c]:
+                        dmax[c] = d
+                cosn = -(normals[q, 0] * ex + normals[q, 1] * ey + normals[q, 2] * ez)
+                tmp_c[nt] = c
+                tmp_d[nt] = d
+                tmp_f[nt] = 1 if cosn >= cos_tol else (2 if cosn <= -cos_tol else 0)
+                nt += 1
+        # the axis column alone is wider than the opening: every rotation is too wide
+        if dmax[c0] - dmin[c0] > max_open + 1e-9:
+            for k in range(K):
+                reason[p, k] = 2
+            continue
+        # pass 2: which columns have a facing voxel at their near / far end
+        for n in range(nt):
+            c = tmp_c[n]
+            if tmp_f[n] == 1 and tmp_d[n] <= dmin[c] + cd:
+                fstamp[c] = p
+            elif tmp_f[n] == 2 and tmp_d[n] >= dmax[c] - cd:
+                bstamp[c] = p
+        for k in range(K):
+            xi = 2.0 * np.pi * k / K
+            cs = np.cos(xi)
+            sn = np.sin(xi)
+            d_front = 1e30
+            d_back = -1e30
+            for f in range(fp_ptr[k], fp_ptr[k + 1]):
+                c = (fp_i[f] + H) * side + (fp_j[f] + H)
+                if stamp[c] == p:
+                    if dmin[c] < d_front:
+                        d_front = dmin[c]
+                    if dmax[c] > d_back:
+                        d_back = dmax[c]
+            if d_front < -cd - 1e-9:
+                reason[p, k] = 1
+                continue
+            width = d_back - d_front
+            if width > max_open + 1e-9:
+                reason[p, k] = 2
+                continue
+            n1 = 0.0
+            n1all = 0.0
+            n2 = 0.0
+            n2all = 0.0
+            si1 = 0.0
+            sj1 = 0.0
+            si2 = 0.0
+            sj2 = 0.0
+            for f in range(fp_ptr[k], fp_ptr[k + 1]):
+                c = (fp_i[f] + H) * side + (fp_j[f] + H)
+                if stamp[c] != p:
+                    continue
+                wgt = fp_w[f]
+                if dmin[c] <= d_front + cd:
+                    n1all += wgt
+                    if fstamp[c] == p:
+                        n1 += wgt
+                        si1 += wgt * fp_i[f]
+                        sj1 += wgt * fp_j[f]
+                if dmax[c] >= d_back - cd:
+                    n2all += wgt
+                    if bstamp[c] == p:
+                        n2 += wgt
+                        si2 += wgt * fp_i[f]
+                        sj2 += wgt * fp_j[f]
+            if n1 < 0.5 * n1all or n2 < 0.5 * n2all:
+                reason[p, k] = 3
+                continue
+            if min(n1, n2) * va < min_area - 1e-15 or n1 == 0.0 or n2 == 0.0:
+                reason[p, k] = 4
+                continue
+            # support plane: lowest point of fingers and palm at the grasp and the pre-grasp pose
+            az = cs * uz + sn * wz
+            bz = sn * uz - cs * wz
+            aa = abs(az)
+            ab = abs(bz)
+            ae = abs(ez)
+            mid = 0.5 * (d_front + d_back)
+            f1 = d_front - T / 2
+            f2 = d_back + T / 2
+            low = 1e30
+            for shift in (0.0, -D_app):
+                extra = 0.0 if shift == 0.0 else clear
+                zf1 = pz + shift * az + (f1 - extra) * ez - (L / 2 * aa + W / 2 * ab + T / 2 * ae)
+                zf2 = pz + shift * az + (f2 + extra) * ez - (L / 2 * aa + W / 2 * ab + T / 2 * ae)
+                zp = pz + (shift - L / 2 - Pd / 2) * az + mid * ez - (Pd / 2 * aa + Pw / 2 * ab + Ph * ae)
+                low = min(low, zf1, zf2, zp)
+            if low < z_floor - 1e-9:
+                reason[p, k] = 6
+                continue
+            # collision: columns behind the pads, under the palm's sweep, within its span
+            hit = False
+            for f in range(pm_ptr[k], pm_ptr[k + 1]):
+                c = (pm_i[f] + H) * side + (pm_j[f] + H)
+                if stamp[c] == p and dmax[c] >= mid - Ph and dmin[c] <= mid + Ph:
+                    hit = True
+                    break
+            if hit:
+                reason[p, k] = 5
+                continue
+            reason[p, k] = 0
+            width_out[p, k] = width
+            s1_out[p, k] = n1 * va
+            s2_out[p, k] = n2 * va
+            dfront_out[p, k] = d_front
+            a1 = si1 / n1 * v
+            b1 = sj1 / n1 * v
+            a2 = si2 / n2 * v
+            b2 = sj2 / n2 * v
+            c1_out[p, k, 0] = px + a1 * ux + b1 * wx + d_front * ex
+            c1_out[p, k, 1] = py + a1 * uy + b1 * wy + d_front * ey
+            c1_out[p, k, 2] = pz + a1 * uz + b1 * wz + d_front * ez
+            c2_out[p, k, 0] = px + a2 * ux + b2 * wx + d_back * ex
+            c2_out[p, k, 1] = py + a2 * uy + b2 * wy + d_back * ey
+            c2_out[p, k, 2] = pz + a2 * uz + b2 * wz + d_back * ez
+
+
+def _buckets(centres: np.ndarray, size: float):
+    """Sort points into cubic buckets of edge ``size``; keys and the 27 neighbour offsets."""
+    b = np.floor(centres / size).astype(np.int64)
+    b -= b.min(axis=0) - 1
+    dims = b.max(axis=0) + 2
+    keys = (b[:, 0] * dims[1] + b[:, 1]) * dims[2] + b[:, 2]
+    order = np.argsort(keys, kind="stable")
+    offs = np.array([(dx * dims[1] + dy) * dims[2] + dz for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)], np.int64)
+    return order.astype(np.int64), keys[order], keys, offs
+
+
+def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config: SearchConfig = SearchConfig()) -> Candidates:
+    """Evaluate every (P1, ξ) candidate of a voxel model.
+
+    Parameters
+    ----------
+    model : VoxelModel
+    hand : HandConfig
+    config : SearchConfig
+
+    Returns
+    -------
+    Candidates
+        Reasons, widths, contact areas and centres, and hand poses for all M × K candidates.
+    """
+    t0 = time.perf_counter()
+    v = model.voxel_size
+    K = config.n_rotations
+    centres = np.ascontiguousarray(model.surface_centres, dtype=np.float64)
+    normals = np.ascontiguousarray(model.surface_normals, dtype=np.float64)
+    M = len(centres)
+    ok_normal = np.linalg.norm(normals, axis=1) > 0.5
+    safe = np.where(ok_normal[:, None], normals, np.array([0.0, 0.0, 1.0]))
+    e, u, w = closing_basis(safe)
+    consistency = np.where(ok_normal, model.normal_consistency, 0.0)
+    support_z = float(centres[:, 2].min()) if config.support_z is None else float(config.support_z)
+    r_lat = np.hypot(hand.pad_length / 2 + hand.palm_depth + hand.approach_distance, max(hand.palm_width, hand.pad_width) / 2)
+    H = int(np.ceil(r_lat / v)) + 1
+    reach = np.hypot((H + 1) * v * np.sqrt(2), hand.max_opening + hand.finger_thickness + 2 * v)
+    order, bucket_keys, bucket_of, offs = _buckets(centres, reach)
+    fp_ptr, fp_i, fp_j, fp_w, pm_ptr, pm_i, pm_j = _cell_lists(hand, float(v), K, H)
+    reason = np.zeros((M, K), np.int8)
+    width = np.full((M, K), np.nan)
+    s1 = np.zeros((M, K))
+    s2 = np.zeros((M, K))
+    c1 = np.full((M, K, 3), np.nan)
+    c2 = np.full((M, K, 3), np.nan)
+    dfront = np.full((M, K), np.nan)
+    _search_kernel(
+        centres, normals, consistency, order, bucket_keys, bucket_of, offs,
+        np.ascontiguousarray(e), np.ascontiguousarray(u), np.ascontiguousarray(w),
+        float(v), int(H), int(K), fp_ptr, fp_i, fp_j, fp_w, pm_ptr, pm_i, pm_j,
+        hand.pad_length, hand.pad_width, hand.max_opening, hand.finger_thickness, hand.palm_depth,
+        hand.palm_width, hand.approach_clearance, hand.approach_distance,
+        config.contact_depth * v, float(np.cos(np.deg2rad(config.normal_tolerance_deg))), config.min_contact_area,
+        config.min_normal_consistency, support_z + config.support_margin,
+        reason, width, s1, s2, c1, c2, dfront,
+    )
+    hand2obj = _hand_poses(centres, e, u, w, K, dfront, width, v, reason == 0)
+    return Candidates(reason, width, s1, s2, c1, c2, hand2obj, 2 * np.pi * np.arange(K) / K, support_z, time.perf_counter() - t0)
+
+
+def _hand_poses(centres, e, u, w, K, dfront, width, v, feasible) -> np.ndarray:
+    """hand2obj for every candidate (identity where infeasible)."""
+    M = len(centres)
+    xi = 2 * np.pi * np.arange(K) / K
+    cs, sn = np.cos(xi)[None, :, None], np.sin(xi)[None, :, None]
+    a = cs * u[:, None, :] + sn * w[:, None, :]
+    y = np.broadcast_to(e[:, None, :], (M, K, 3))
+    z = np.cross(a, y)
+    origin = centres[:, None, :] + (np.nan_to_num(dfront) + np.nan_to_num(width) / 2)[..., None] * y
+    T = np.zeros((M, K, 4, 4))
+    T[..., :3, 0] = a
+    T[..., :3, 1] = y
+    T[..., :3, 2] = z
+    T[..., :3, 3] = origin
+    T[..., 3, 3] = 1.0
+    T[~feasible] = np.eye(4)
+    return T

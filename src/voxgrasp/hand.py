@@ -1,0 +1,125 @@
+"""The jaw gripper as configuration, and the hand frame.
+
+Hand frame (defined once, used everywhere)
+------------------------------------------
+* origin: the midpoint between the two pad surfaces, on the line through the
+  centres of the pads (the grasp centre);
+* ``x`` — **approach**: the direction the hand moves in to grasp, from the
+  palm towards the fingertips;
+* ``y`` — **closing**: from finger 1 towards finger 2 (finger 1 is the finger
+  placed on the contact voxel P1; ``y`` is minus P1's outward normal);
+* ``z`` — third axis, ``x × y``, along the width of the pads.
+
+A grasp is the 4×4 transform ``hand2obj`` (hand frame → object frame) plus
+the opening width (distance between the pad surfaces, metres).
+
+Geometry in the hand frame (metres)::
+
+    finger i : x ∈ [-L/2, L/2],            |z| ≤ W/2,  outside the pad surface,
+               thickness T along ∓y
+    palm     : x ∈ [-L/2 - D, -L/2],       |z| ≤ Wp/2, |y| ≤ max_opening/2 + T
+
+with L = ``pad_length``, W = ``pad_width``, T = ``finger_thickness``,
+D = ``palm_depth``, Wp = ``palm_width``.  On the way in, the hand starts
+``approach_distance`` back along ``-x`` with each finger opened by
+``approach_clearance`` beyond the grasp width, and moves straight in.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import tomllib
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import VoxgraspError
+
+__all__ = ["HandConfig", "HAND_PRESETS", "load_hand"]
+
+
+@dataclass(frozen=True)
+class HandConfig:
+    """A two-finger parallel jaw gripper.
+
+    Attributes
+    ----------
+    pad_length : float
+        Pad length along the approach axis, m (paper: 0.060).
+    pad_width : float
+        Pad width along the third axis, m (paper: 0.030).
+    max_opening : float
+        Largest distance between the pads, m (paper: 0.080).
+    finger_thickness : float
+        Finger thickness along the closing axis, m.
+    palm_depth : float
+        Palm size along the approach axis, m.
+    palm_width : float
+        Palm size along the third axis, m.
+    approach_clearance : float
+        Extra opening on each side while approaching, m.
+    approach_distance : float
+        How far back along the approach axis the hand starts (pre-grasp), m.
+    """
+
+    pad_length: float = 0.060
+    pad_width: float = 0.030
+    max_opening: float = 0.080
+    finger_thickness: float = 0.008
+    palm_depth: float = 0.030
+    palm_width: float = 0.050
+    approach_clearance: float = 0.005
+    approach_distance: float = 0.030
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            x = getattr(self, f.name)
+            if not (isinstance(x, (int, float)) and np.isfinite(x) and x >= 0):
+                raise VoxgraspError(f"hand {f.name} must be a non-negative length in metres, got {x!r}")
+        for name in ("pad_length", "pad_width", "max_opening"):
+            if getattr(self, name) <= 0:
+                raise VoxgraspError(f"hand {name} must be positive")
+        if max(self.pad_length, self.pad_width, self.max_opening, self.palm_width) > 1.0:
+            raise VoxgraspError("hand dimensions are in metres; a value over 1 m is not a hand-held gripper")
+
+    @property
+    def pad_area(self) -> float:
+        """Pad area, m²."""
+        return self.pad_length * self.pad_width
+
+
+#: Named hands.  ``paper``: the simulation hand of §V.B.  ``katana``: the
+#: Katana 6M180 standard gripper, approximately (pads 40 × 20 mm, 60 mm opening).
+HAND_PRESETS: dict[str, HandConfig] = {
+    "paper": HandConfig(),
+    "katana": HandConfig(pad_length=0.040, pad_width=0.020, max_opening=0.060, finger_thickness=0.010, palm_width=0.040),
+}
+
+
+def load_hand(spec: str | os.PathLike | None) -> HandConfig:
+    """A hand from a preset name or a TOML file (a ``[hand]`` table or top-level keys).
+
+    Parameters
+    ----------
+    spec : str or path-like or None
+        ``None`` or ``"paper"`` gives the paper's hand.
+    """
+    if spec is None:
+        return HAND_PRESETS["paper"]
+    if str(spec) in HAND_PRESETS:
+        return HAND_PRESETS[str(spec)]
+    from .config import _build
+
+    try:
+        with open(spec, "rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise VoxgraspError(f"{spec}: no such hand file, and not a preset ({', '.join(HAND_PRESETS)})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise VoxgraspError(f"{spec}: not valid TOML ({exc})") from None
+    data = data.get("hand", data)
+    try:
+        return _build(HandConfig, data, "hand")
+    except VoxgraspError as exc:
+        raise VoxgraspError(f"{spec}: {exc.reason}") from None

@@ -1,0 +1,85 @@
+"""The objective F (paper eq. 1): a weighted sum of the four terms, lowest is best.
+
+    F = w1·F1 + w2·F2 + w3·F3 + w4·F4
+
+F1 (contact area, :mod:`voxgrasp.contact_area`) and F2 (gravity balance,
+:mod:`voxgrasp.gravity_balance`) are computed by the grasp search; F3
+(manipulability) and F4 (base motion) come with the robot model and are 0
+until then.  A term whose weight is 0 is left out, so an infinite value of an
+unused term does not make F infinite.
+
+Default weights.  The paper gives none.  F2 grows with the square of the
+offset along a long object (the box: 1.4 at 5 mm off centre, 4 at 20 mm)
+while F1 only leaves 1 when the contact shrinks; ``w2 = 0.1`` makes a full
+contact worth more than a few millimetres of balance, which is what the
+paper's Fig. 8 shows (the best grasp of the hollow box lies beside the
+hollow, not over it), while the balance still decides among full contacts
+(Fig. 7: the centre of the plain box).  ``s0_fraction = 0.8`` sets S0 to 80 % of the
+pad area: the contact is "enough" when the pad is covered but for its rim
+(the voxels along a box's edges have averaged normals that face neither
+face, so a pad on a 60 mm face never counts the full 60 mm).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import VoxgraspError
+
+__all__ = ["ObjectiveConfig", "objective"]
+
+
+@dataclass(frozen=True)
+class ObjectiveConfig:
+    """Weights of eq. 1 and the F1 threshold.
+
+    Attributes
+    ----------
+    w1, w2, w3, w4 : float
+        Weights of F1 (contact area), F2 (gravity balance), F3 (manipulability), F4 (base motion).
+    s0_fraction : float
+        S0 of eq. 2 as a fraction of the pad area.
+    """
+
+    w1: float = 1.0
+    w2: float = 0.1
+    w3: float = 0.0
+    w4: float = 0.0
+    s0_fraction: float = 0.8
+
+    def __post_init__(self) -> None:
+        if min(self.w1, self.w2, self.w3, self.w4) < 0 or self.s0_fraction <= 0:
+            raise VoxgraspError("objective weights must be non-negative and s0_fraction positive")
+
+    def weights(self) -> dict[str, float]:
+        """Weight per term name."""
+        return {"F1": self.w1, "F2": self.w2, "F3": self.w3, "F4": self.w4}
+
+
+def objective(terms: dict[str, np.ndarray], config: ObjectiveConfig) -> np.ndarray:
+    """F = Σ w_i F_i over the terms given; terms with weight 0 are skipped.
+
+    Parameters
+    ----------
+    terms : dict of str to ndarray
+        ``"F1"`` … ``"F4"``, each of the same shape.
+    config : ObjectiveConfig
+
+    Returns
+    -------
+    ndarray
+        F, same shape as the terms.
+    """
+    w = config.weights()
+    total = None
+    for name, value in terms.items():
+        if w[name] == 0:
+            continue
+        part = w[name] * np.asarray(value, dtype=np.float64)
+        total = part if total is None else total + part
+    if total is None:
+        shape = np.shape(next(iter(terms.values())))
+        return np.zeros(shape)
+    return total

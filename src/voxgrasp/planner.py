@@ -1,0 +1,277 @@
+"""``plan``: oriented points in, ranked jaw-gripper grasps out.
+
+voxel model (§IV.B) → candidate search (§IV.C) → F1, F2 (eqs. 2–3) →
+F (eq. 1) → the lowest-F grasps, each with its terms, contacts and
+``hand2obj`` pose, plus counts of the rejected candidates by reason.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import __version__
+from .contact_area import combine_contacts, f1_contact_area
+from .gravity_balance import f2_gravity_balance, solid_columns
+from .grasp_search import REASON_KEYS, REASONS, Candidates, SearchConfig, search_candidates
+from .hand import HandConfig
+from .objective import ObjectiveConfig, objective
+from .oriented_points import OrientedPoints
+from .voxel_model import VoxelConfig, VoxelModel, build_voxel_model
+
+__all__ = ["Grasp", "PlanResult", "PlanConfig", "plan", "score_candidates"]
+
+
+@dataclass(frozen=True)
+class PlanConfig:
+    """Everything ``plan`` needs to know.
+
+    Attributes
+    ----------
+    voxel : VoxelConfig
+    hand : HandConfig
+    search : SearchConfig
+    objective : ObjectiveConfig
+    """
+
+    voxel: VoxelConfig = field(default_factory=VoxelConfig)
+    hand: HandConfig = field(default_factory=HandConfig)
+    search: SearchConfig = field(default_factory=SearchConfig)
+    objective: ObjectiveConfig = field(default_factory=ObjectiveConfig)
+
+
+@dataclass(frozen=True, eq=False)
+class Grasp:
+    """One ranked grasp.
+
+    Attributes
+    ----------
+    rank : int
+        1 is best.
+    F : float
+        Objective value (lower is better).
+    terms : dict of str to float
+        F1, F2 (F3, F4 once the robot model is used).
+    s1, s2 : float
+        Contact areas of pad 1 and pad 2, m².
+    width : float
+        Opening width between the pad surfaces, m.
+    contact1, contact2 : ndarray, shape (3,)
+        Centres of the contact patches, m, object frame.
+    hand2obj : ndarray, shape (4, 4)
+        Hand pose; columns: approach, closing, third axis, origin (the grasp centre).
+    p1 : int
+        Index of the surface voxel P1 in the voxel model.
+    xi : float
+        Rotation of the hand about P1's normal, radians.
+    """
+
+    rank: int
+    F: float
+    terms: dict
+    s1: float
+    s2: float
+    width: float
+    contact1: np.ndarray
+    contact2: np.ndarray
+    hand2obj: np.ndarray
+    p1: int
+    xi: float
+
+    @property
+    def approach(self) -> np.ndarray:
+        """Approach direction (hand x axis) in the object frame."""
+        return self.hand2obj[:3, 0]
+
+    @property
+    def closing(self) -> np.ndarray:
+        """Closing direction (hand y axis), finger 1 → finger 2."""
+        return self.hand2obj[:3, 1]
+
+    def to_dict(self) -> dict:
+        """JSON-ready values (SI units)."""
+        r = lambda a: [round(float(x), 9) for x in np.ravel(a)]  # noqa: E731
+        return {
+            "rank": self.rank,
+            "F": _finite(self.F),
+            "terms": {k: _finite(v) for k, v in self.terms.items()},
+            "s1_m2": round(self.s1, 9),
+            "s2_m2": round(self.s2, 9),
+            "width_m": round(self.width, 9),
+            "contact1_m": r(self.contact1),
+            "contact2_m": r(self.contact2),
+            "approach": r(self.approach),
+            "closing": r(self.closing),
+            "hand2obj": [r(row) for row in self.hand2obj],
+            "p1_voxel": self.p1,
+            "xi_rad": round(self.xi, 9),
+        }
+
+
+def _finite(x: float):
+    return None if not np.isfinite(x) else round(float(x), 9)
+
+
+@dataclass(frozen=True, eq=False)
+class PlanResult:
+    """What ``plan`` returns.
+
+    Attributes
+    ----------
+    grasps : tuple of Grasp
+        The best grasps, best first (empty when none is feasible).
+    model : VoxelModel
+    candidates : Candidates
+        Every candidate, for analysis and figures.
+    F : ndarray, shape (M, K)
+        Objective of every candidate (inf where infeasible).
+    terms : dict of str to ndarray (M, K)
+    rejected : dict of str to int
+        Infeasible candidates by reason.
+    n_candidates : int
+    timings : dict of str to float
+        Seconds per stage.
+    config : PlanConfig
+    """
+
+    grasps: tuple
+    model: VoxelModel
+    candidates: Candidates
+    F: np.ndarray
+    terms: dict
+    rejected: dict
+    n_candidates: int
+    timings: dict
+    config: PlanConfig
+
+    @property
+    def n_feasible(self) -> int:
+        """Number of feasible candidates."""
+        return int(np.isfinite(self.F).sum())
+
+    def why_none(self) -> str:
+        """One line saying why nothing is feasible ("" when something is)."""
+        if self.grasps:
+            return ""
+        parts = ", ".join(f"{k} {v}" for k, v in sorted(self.rejected.items(), key=lambda kv: -kv[1]))
+        top = max(self.rejected.items(), key=lambda kv: kv[1])[0] if self.rejected else "none"
+        code = {v: k for k, v in REASON_KEYS.items()}.get(top, 0)
+        hint = REASONS.get(code, "")
+        if top == "too_wide":
+            hint = f"the object is wider than the {self.config.hand.max_opening * 1000:g} mm opening in most directions tried"
+        return f"no feasible grasp among {self.n_candidates:,} candidates ({parts}); mostly {hint}"
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary: grasps, model counts, rejections, timings, configuration, version."""
+        return {
+            "voxgrasp": __version__,
+            "grasps": [g.to_dict() for g in self.grasps],
+            "model": {
+                "points_in": self.model.n_points,
+                "voxel_size_m": self.model.voxel_size,
+                "surface_voxels": self.model.n_surface,
+                "solid_voxels": self.model.n_solid,
+                "warnings": list(self.model.warnings),
+            },
+            "candidates": {
+                "evaluated": self.n_candidates,
+                "feasible": self.n_feasible,
+                "rejected_by_reason": dict(self.rejected),
+                "rotations_per_voxel": int(self.candidates.xi.size),
+                "support_z_m": self.candidates.support_z,
+            },
+            "timings_s": {k: round(v, 6) for k, v in self.timings.items()},
+            "config": dataclasses.asdict(self.config),
+            "frames": "object frame: +z up (gravity -z), metres; hand frame: x approach, y closing (finger 1 -> 2), z = x cross y, origin midway between the pad surfaces",
+        }
+
+
+def score_candidates(model: VoxelModel, cand: Candidates, config: PlanConfig) -> tuple[np.ndarray, dict, np.ndarray]:
+    """F1, F2 and F for every candidate.
+
+    Returns
+    -------
+    F : ndarray (M, K)
+        inf where infeasible (including F2 = inf, which becomes reason 8).
+    terms : dict of str to ndarray (M, K)
+    reason : ndarray (M, K) of int8
+        The candidates' reasons, with 8 where F2 = inf.
+    """
+    feasible = cand.reason == 0
+    s0 = config.objective.s0_fraction * config.hand.pad_area
+    F1 = np.full(cand.reason.shape, np.inf)
+    F2 = np.full(cand.reason.shape, np.inf)
+    F1[feasible] = f1_contact_area(combine_contacts(cand.s1[feasible], cand.s2[feasible]), s0)
+    if feasible.any():
+        F2[feasible] = f2_gravity_balance(
+            cand.c1[feasible], cand.c2[feasible], solid_columns(model),
+            vertical_tolerance=np.deg2rad(config.search.vertical_tolerance_deg),
+        )
+    reason = cand.reason.copy()
+    reason[feasible & ~np.isfinite(F2)] = 8
+    terms = {"F1": F1, "F2": F2}
+    F = objective(terms, config.objective)
+    F[reason != 0] = np.inf
+    return F, terms, reason
+
+
+def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(), *, top: int = 10) -> PlanResult:
+    """Plan jaw-gripper grasps for an object.
+
+    Parameters
+    ----------
+    source : OrientedPoints or VoxelModel
+        Oriented points (metres, object frame, gravity -z), or a voxel model already built.
+    config : PlanConfig
+    top : int
+        How many of the best grasps to return.
+
+    Returns
+    -------
+    PlanResult
+        ``grasps`` is empty when nothing is feasible; ``why_none()`` says why.
+    """
+    timings = {}
+    t0 = time.perf_counter()
+    model = source if isinstance(source, VoxelModel) else build_voxel_model(source, config.voxel)
+    timings["voxelize"] = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    cand = search_candidates(model, config.hand, config.search)
+    timings["search"] = time.perf_counter() - t1
+    t2 = time.perf_counter()
+    F, terms, reason = score_candidates(model, cand, config)
+    if (reason != cand.reason).any():
+        cand = dataclasses.replace(cand, reason=reason)
+    M, K = F.shape
+    flat = F.ravel()
+    finite = np.flatnonzero(np.isfinite(flat))
+    order = finite[np.lexsort((finite, flat[finite]))][: max(0, int(top))]
+    grasps = []
+    for rank, idx in enumerate(order, start=1):
+        p, k = divmod(int(idx), K)
+        grasps.append(
+            Grasp(
+                rank=rank,
+                F=float(F[p, k]),
+                terms={name: float(t[p, k]) for name, t in terms.items()},
+                s1=float(cand.s1[p, k]),
+                s2=float(cand.s2[p, k]),
+                width=float(cand.width[p, k]),
+                contact1=cand.c1[p, k].copy(),
+                contact2=cand.c2[p, k].copy(),
+                hand2obj=cand.hand2obj[p, k].copy(),
+                p1=p,
+                xi=float(cand.xi[k]),
+            )
+        )
+    timings["score"] = time.perf_counter() - t2
+    timings["total"] = time.perf_counter() - t0
+    counts = {}
+    codes, n = np.unique(reason, return_counts=True)
+    for c, cnt in zip(codes, n):
+        if c != 0:
+            counts[REASON_KEYS[int(c)]] = int(cnt)
+    return PlanResult(tuple(grasps), model, cand, F, terms, counts, M * K, timings, config)
