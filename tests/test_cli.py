@@ -103,12 +103,56 @@ def test_objects_and_object_export(tmp_path, capsys):
     assert code == 2 and "unknown object" in err and not (tmp_path / "t.ply").exists()
 
 
-def test_demo_writes_picture_and_json(tmp_path, capsys):
+def test_demo_plans_the_box_and_writes_pictures_and_json(tmp_path, capsys):
     code, text, _ = run(["demo", "--out", str(tmp_path / "d")], capsys)
-    assert code == 0
-    data = json.loads((tmp_path / "d" / "demo.json").read_text())
-    assert data["points_in"] == 8400 and data["surface_voxels"] > 500
-    assert (tmp_path / "d" / "voxel_model.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert code == 0 and "rank" in text
+    data = json.loads((tmp_path / "d" / "grasps.json").read_text())
+    assert data["model"]["points_in"] == 8400 and len(data["grasps"]) == 10
+    for png in ("grasps.png", "voxel_model.png"):
+        assert (tmp_path / "d" / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_plan_a_file_writes_json_and_png(tmp_path, box_ply, capsys):
+    out, png = tmp_path / "g.json", tmp_path / "g.png"
+    code, text, err = run(["plan", str(box_ply), "--top", "3", "--out", str(out), "--png", str(png)], capsys)
+    assert code == 0 and err == ""
+    data = json.loads(out.read_text())
+    assert len(data["grasps"]) == 3 and data["grasps"][0]["rank"] == 1
+    assert png.stat().st_size > 10_000
+    assert "feasible" in text and "rejected" in text
+
+
+def test_plan_builtin_object_json_stdout(capsys):
+    code, text, _ = run(["plan", "--object", "sphere", "--shape-error", "--top", "2", "--json", "--step", "20"], capsys)
+    data = json.loads(text)
+    assert code == 0 and len(data["grasps"]) == 2 and data["config"]["search"]["rotation_step_deg"] == 20
+
+
+def test_plan_nothing_feasible_exit_2_no_output(tmp_path, capsys):
+    from conftest import dense_box
+
+    path = tmp_path / "cube.ply"
+    write_oriented_points(path, dense_box((0.1, 0.1, 0.1), 50_000, np.random.default_rng(0), centre=(0, 0, 0.05)))
+    out = tmp_path / "g.json"
+    code, text, err = run(["plan", str(path), "--out", str(out)], capsys)
+    assert code == 2 and "no feasible grasp" in err and "wider than the 80 mm opening" in err and err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_plan_with_hand_preset_and_config(tmp_path, box_ply, capsys):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[objective]\nw2 = 0.5\n[search]\nrotation_step_deg = 30\n")
+    code, text, _ = run(["plan", str(box_ply), "--hand", "katana", "--config", str(cfg), "--json"], capsys)
+    data = json.loads(text)
+    assert code == 0 and data["config"]["hand"]["max_opening"] == 0.06 and data["config"]["objective"]["w2"] == 0.5
+    assert data["candidates"]["rotations_per_voxel"] == 12
+
+
+def test_experiment_writes_tables(tmp_path, capsys):
+    code, text, _ = run(["experiment", "fig5", "--out", str(tmp_path)], capsys)
+    assert code == 0 and (tmp_path / "fig5.md").exists() and (tmp_path / "fig5.csv").exists()
+    code, _, err = run(["experiment", "fig99", "--out", str(tmp_path)], capsys)
+    assert code == 2 and "unknown experiment" in err
 
 
 def test_console_script_runs_as_a_process(tmp_path):

@@ -104,6 +104,113 @@ def cmd_voxelize(args) -> int:
     return 0
 
 
+def _plan_config(args):
+    from dataclasses import replace
+
+    from .config import load_config
+    from .hand import load_hand
+
+    cfg = load_config(getattr(args, "config", None))
+    cfg = replace(cfg, voxel=_voxel_config(args))
+    if getattr(args, "hand", None):
+        cfg = replace(cfg, hand=load_hand(args.hand))
+    if getattr(args, "step", None) is not None:
+        cfg = replace(cfg, search=replace(cfg.search, rotation_step_deg=args.step))
+    return cfg
+
+
+def _grasp_table(result, n: int) -> str:
+    head = f"{'rank':>4} {'F':>8} {'F1':>7} {'F2':>7} {'S1 mm2':>7} {'S2 mm2':>7} {'width mm':>8}  {'centre (x y z) mm':<22} approach"
+    lines = [head]
+    for g in result.grasps[:n]:
+        c = " ".join(f"{x * 1000:6.1f}" for x in g.hand2obj[:3, 3])
+        a = " ".join(f"{x:+.2f}" for x in g.approach)
+        lines.append(
+            f"{g.rank:>4} {g.F:8.3f} {g.terms['F1']:7.3f} {g.terms['F2']:7.3f} {g.s1 * 1e6:7.0f} {g.s2 * 1e6:7.0f} {g.width * 1000:8.1f}  {c:<22} {a}"
+        )
+    return "\n".join(lines)
+
+
+def _load_source(args):
+    from .formats import read_oriented_points
+    from .objects import make_object
+    from .shape_error import PAPER_SHAPE_ERROR
+
+    if args.object:
+        cloud = make_object(args.object, seed=args.seed, shape_error=PAPER_SHAPE_ERROR if args.shape_error else None)
+        return cloud, f"built-in object {args.object}" + (" with the paper's shape error" if args.shape_error else "")
+    if not args.input:
+        raise VoxgraspError("give an INPUT file or --object NAME")
+    cloud, report = read_oriented_points(args.input, units=args.units, mesh_points=args.mesh_points)
+    note = f"{args.input}"
+    if report.n_dropped_nonfinite:
+        note += f" (dropped {report.n_dropped_nonfinite} rows with NaN/inf)"
+    return cloud, note
+
+
+def _write_plan_outputs(result, args) -> list[str]:
+    from .figures import plot_grasps
+    from .formats import atomic_write
+
+    written = []
+    if args.out:
+        with atomic_write(args.out, "w") as fh:
+            json.dump(result.to_dict(), fh, indent=2)
+        written.append(str(args.out))
+    if args.png:
+        plot_grasps(result, args.png)
+        written.append(str(args.png))
+    return written
+
+
+def cmd_plan(args) -> int:
+    from .planner import plan
+
+    config = _plan_config(args)
+    cloud, source = _load_source(args)
+    result = plan(cloud, config, top=args.top)
+    if not result.grasps:
+        if args.json:
+            print(json.dumps(result.to_dict(), indent=2))
+        raise VoxgraspError(result.why_none())
+    written = _write_plan_outputs(result, args)
+    t = result.timings
+    human = "\n".join([
+        f"{source}: {len(cloud):,} oriented points -> {result.model.n_surface} surface / {result.model.n_solid} solid voxels "
+        f"({result.model.voxel_size * 1000:g} mm)",
+        f"candidates: {result.n_candidates:,} evaluated, {result.n_feasible:,} feasible; rejected: "
+        + ", ".join(f"{k} {v:,}" for k, v in sorted(result.rejected.items(), key=lambda kv: -kv[1])),
+        f"time: {t['total'] * 1000:.1f} ms (voxelize {t['voxelize'] * 1000:.1f}, search {t['search'] * 1000:.1f}, score {t['score'] * 1000:.1f})",
+        _grasp_table(result, args.top),
+    ] + [f"warning: {w}" for w in result.model.warnings] + ([f"wrote {', '.join(written)}"] if written else []))
+    _emit(args, human, result.to_dict())
+    return 0
+
+
+def cmd_experiment(args) -> int:
+    from .experiments import EXPERIMENTS, run_experiment
+
+    names = list(EXPERIMENTS) if args.name == "all" else [args.name]
+    if args.name != "all" and args.name not in EXPERIMENTS:
+        raise VoxgraspError(f"unknown experiment {args.name!r}; experiments: {', '.join(EXPERIMENTS)}, all")
+    for name in names:
+        res = run_experiment(name)
+        paths = res.write(args.out)
+        print(res.markdown)
+        print(f"wrote {', '.join(str(p) for p in paths)}\n")
+        if name in ("fig7", "fig8"):
+            from .figures import plot_displacement_curves
+
+            curves = {}
+            for label in ("exact", "shape_error"):
+                rows = [r for r in res.rows if r["error"] == label and r["seed"] == 0]
+                curves[label.replace("_", " ")] = (np.array([r["y_mm"] for r in rows]) / 1000, np.array([r["F"] for r in rows]))
+            png = Path(args.out) / f"{name}.png"
+            plot_displacement_curves(curves, png, title=res.markdown.splitlines()[0].lstrip("# "))
+            print(f"wrote {png}\n")
+    return 0
+
+
 def cmd_objects(args) -> int:
     from .objects import OBJECTS
 
@@ -131,44 +238,38 @@ def cmd_object(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    from .figures import plot_voxel_model
+    from .figures import plot_grasps, plot_voxel_model
     from .formats import atomic_write
     from .objects import make_object
+    from .planner import PlanConfig, plan
     from .shape_error import PAPER_SHAPE_ERROR
-    from .voxel_model import VoxelConfig, build_voxel_model, save_voxel_model
+    from .voxel_model import save_voxel_model
 
     out = Path(args.out)
     cloud = make_object("box", seed=args.seed, shape_error=PAPER_SHAPE_ERROR)
-    config = VoxelConfig()
-    t0 = time.perf_counter()
-    model = build_voxel_model(cloud, config)
-    t_vox = time.perf_counter() - t0
+    config = PlanConfig()
+    result = plan(cloud, config, top=10)
+    if not result.grasps:  # pragma: no cover - the built-in box always has grasps
+        raise VoxgraspError(result.why_none())
     t1 = time.perf_counter()
-    png = out / "voxel_model.png"
-    plot_voxel_model(model, png, cloud=cloud, title="the paper's box (120 x 30 x 60 mm) with the paper's shape error")
+    files = [out / "grasps.png", out / "voxel_model.png", out / "grasps.json", out / "voxel_model.npz"]
+    plot_grasps(result, files[0], title="")
+    plot_voxel_model(result.model, files[1], cloud=cloud, title="the paper's box (120 x 30 x 60 mm) with the paper's shape error")
     t_fig = time.perf_counter() - t1
-    save_voxel_model(out / "voxel_model.npz", model)
-    summary = {
-        "voxgrasp": __version__,
-        "object": "box",
-        "shape_error": "paper (2.5 sigma = 5 mm, 10 deg, truncated)",
-        "seed": args.seed,
-        "points_in": len(cloud),
-        "voxel_size_m": model.voxel_size,
-        "surface_voxels": model.n_surface,
-        "solid_voxels": model.n_solid,
-        "voxelize_s": round(t_vox, 6),
-        "figure_s": round(t_fig, 3),
-        "files": [str(png), str(out / "voxel_model.npz"), str(out / "demo.json")],
-    }
-    with atomic_write(out / "demo.json", "w") as fh:
-        json.dump(summary, fh, indent=2)
-    human = (
-        f"box with shape error: {len(cloud):,} oriented points -> {model.n_surface} surface voxels, "
-        f"{model.n_solid} solid voxels ({model.voxel_size * 1000:g} mm) in {t_vox * 1000:.1f} ms\n"
-        f"wrote {png}, {out / 'voxel_model.npz'}, {out / 'demo.json'}"
-    )
-    _emit(args, human, summary)
+    data = result.to_dict()
+    data["demo"] = {"object": "box", "shape_error": "paper (2.5 sigma = 5 mm, 10 deg, truncated)", "seed": args.seed, "figures_s": round(t_fig, 3)}
+    with atomic_write(files[2], "w") as fh:
+        json.dump(data, fh, indent=2)
+    save_voxel_model(files[3], result.model)
+    t = result.timings
+    human = "\n".join([
+        f"the paper's box with shape error: {len(cloud):,} oriented points -> {result.model.n_surface} surface / "
+        f"{result.model.n_solid} solid voxels ({result.model.voxel_size * 1000:g} mm)",
+        f"candidates: {result.n_candidates:,} evaluated, {result.n_feasible:,} feasible; planning {t['total'] * 1000:.1f} ms; figures {t_fig:.2f} s",
+        _grasp_table(result, 10),
+        f"wrote {', '.join(str(f) for f in files)}",
+    ])
+    _emit(args, human, data)
     return 0
 
 
@@ -199,6 +300,30 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.set_defaults(func=cmd_voxelize)
 
+    s = sub.add_parser("plan", help="plan jaw-gripper grasps for an object")
+    s.add_argument("input", nargs="?", help="point cloud or mesh file (or use --object)")
+    s.add_argument("--object", help="plan for a built-in test object instead of a file")
+    s.add_argument("--shape-error", action="store_true", help="with --object: add the paper's shape error")
+    s.add_argument("--seed", type=int, default=0, help="with --object: sampling seed")
+    s.add_argument("--voxel", type=_positive_float, help="voxel edge in metres (default 0.005)")
+    s.add_argument("--min-points", type=int, help="keep voxels holding at least K points (default 3)")
+    s.add_argument("--close-gaps", type=int, help="closing iterations before filling the solid (default auto)")
+    s.add_argument("--units", default="m", choices=["m", "cm", "mm"], help="unit of the file's coordinates")
+    s.add_argument("--mesh-points", type=int, default=20_000, help="samples drawn from a mesh file")
+    s.add_argument("--hand", help="hand TOML file or preset (paper, katana)")
+    s.add_argument("--step", type=_positive_float, help="rotation step about the normal, degrees (default 10)")
+    s.add_argument("--config", help="TOML configuration file ([voxel], [hand], [search], [objective])")
+    s.add_argument("--top", type=int, default=10, help="how many grasps to report")
+    s.add_argument("--out", help="write the grasps as JSON")
+    s.add_argument("--png", help="write a picture of the voxel model and the best hand pose")
+    s.add_argument("--json", action="store_true", help="machine-readable output on stdout")
+    s.set_defaults(func=cmd_plan)
+
+    s = sub.add_parser("experiment", help="reproduce the paper's experiments (fig7, fig8, fig5, table, all)")
+    s.add_argument("name", help="fig7 | fig8 | fig5 | table | all")
+    s.add_argument("--out", default="experiments", help="folder for the markdown, CSV and PNG results")
+    s.set_defaults(func=cmd_experiment)
+
     s = sub.add_parser("objects", help="list the built-in test objects")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_objects)
@@ -212,7 +337,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_object)
 
-    s = sub.add_parser("demo", help="the main job on a built-in object: voxel model, picture and JSON")
+    s = sub.add_parser("demo", help="the main job: plan the paper's box with shape error; pictures and JSON")
     s.add_argument("--out", default="demo-out", help="output folder")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--json", action="store_true")

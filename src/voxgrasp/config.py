@@ -4,9 +4,17 @@ A configuration file has one table per part of the pipeline; every key is
 optional and defaults to the documented value::
 
     [voxel]
-    voxel_size = 0.005   # m
+    voxel_size = 0.005         # m
     min_points = 3
-    close_gaps = 1
+    close_gaps = "auto"
+    [hand]
+    pad_length = 0.060         # m
+    max_opening = 0.080
+    [search]
+    rotation_step_deg = 10.0
+    [objective]
+    w1 = 1.0
+    w2 = 0.1
 
 Unknown tables or keys are errors (a typo must not be silently ignored).
 """
@@ -16,25 +24,15 @@ from __future__ import annotations
 import dataclasses
 import os
 import tomllib
-from dataclasses import dataclass, field
 from typing import Any
 
 from .errors import VoxgraspError
-from .voxel_model import VoxelConfig
+from .planner import PlanConfig
 
 __all__ = ["Config", "load_config", "config_from_dict", "config_to_dict"]
 
-
-@dataclass(frozen=True)
-class Config:
-    """The whole configuration.
-
-    Attributes
-    ----------
-    voxel : VoxelConfig
-    """
-
-    voxel: VoxelConfig = field(default_factory=VoxelConfig)
+#: The whole configuration: tables ``[voxel]``, ``[hand]``, ``[search]``, ``[objective]``.
+Config = PlanConfig
 
 
 def _build(cls: type, data: dict[str, Any], where: str):

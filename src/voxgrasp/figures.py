@@ -10,7 +10,7 @@ import numpy as np
 from .oriented_points import OrientedPoints
 from .voxel_model import VoxelModel
 
-__all__ = ["plot_voxel_model"]
+__all__ = ["plot_voxel_model", "plot_grasps", "plot_displacement_curves", "hand_boxes", "voxel_quads"]
 
 
 def _figure(width_px: int, height_px: int, dpi: int = 100):
@@ -135,5 +135,137 @@ def plot_voxel_model(
     ax.view_init(elev=25, azim=-60)
     if title:
         fig.suptitle(title)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def _box_faces(lo: np.ndarray, hi: np.ndarray, a2b: np.ndarray) -> np.ndarray:
+    """The 6 faces (6, 4, 3) of the box [lo, hi] (frame a), moved into frame b."""
+    c = np.array([[lo[0], lo[1], lo[2]], [hi[0], lo[1], lo[2]], [hi[0], hi[1], lo[2]], [lo[0], hi[1], lo[2]],
+                  [lo[0], lo[1], hi[2]], [hi[0], lo[1], hi[2]], [hi[0], hi[1], hi[2]], [lo[0], hi[1], hi[2]]])
+    c = c @ a2b[:3, :3].T + a2b[:3, 3]
+    idx = [[0, 1, 2, 3], [4, 5, 6, 7], [0, 1, 5, 4], [2, 3, 7, 6], [1, 2, 6, 5], [0, 3, 7, 4]]
+    return c[idx]
+
+
+def hand_boxes(hand, hand2obj: np.ndarray, width: float) -> dict[str, np.ndarray]:
+    """Faces of the hand's parts at a grasp, in the object frame.
+
+    Parameters
+    ----------
+    hand : HandConfig
+    hand2obj : ndarray, shape (4, 4)
+    width : float
+        Opening width, m.
+
+    Returns
+    -------
+    dict
+        ``"finger1"``, ``"finger2"``, ``"palm"`` → faces (6, 4, 3), metres.
+    """
+    L, W, T = hand.pad_length, hand.pad_width, hand.finger_thickness
+    half = width / 2
+    return {
+        "finger1": _box_faces(np.array([-L / 2, -half - T, -W / 2]), np.array([L / 2, -half, W / 2]), hand2obj),
+        "finger2": _box_faces(np.array([-L / 2, half, -W / 2]), np.array([L / 2, half + T, W / 2]), hand2obj),
+        "palm": _box_faces(np.array([-L / 2 - hand.palm_depth, -half - T, -hand.palm_width / 2]),
+                           np.array([-L / 2, half + T, hand.palm_width / 2]), hand2obj),
+    }
+
+
+def plot_grasps(
+    result,
+    path: str | os.PathLike,
+    *,
+    n_candidates: int = 30,
+    title: str = "",
+    size_px: tuple[int, int] = (1000, 800),
+    elev: float = 22.0,
+    azim: float = -55.0,
+) -> None:
+    """The voxel model with the best grasp's hand drawn solid, and the next candidates coloured by F.
+
+    Parameters
+    ----------
+    result : PlanResult
+    path : path-like
+        PNG to write.
+    n_candidates : int
+        Further grasps drawn as contact-to-contact segments coloured by F.
+    title : str
+    size_px : (int, int)
+    elev, azim : float
+        View direction, degrees (matplotlib convention).
+    """
+    from matplotlib import cm, colors
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
+
+    model = result.model
+    fig = _figure(*size_px)
+    ax = fig.add_subplot(1, 1, 1, projection="3d")
+    mm = 1000.0
+    v = model.voxel_size
+    quads, owner = voxel_quads(model.surface_mask)
+    verts = (quads + model.origin_index - 0.5) * v * mm
+    ax.add_collection3d(Poly3DCollection(verts, facecolors=(0.72, 0.74, 0.78, 0.35), edgecolors=(0, 0, 0, 0.08), linewidths=0.2))
+    lo = (model.surface_index.min(0) + model.origin_index - 0.5) * v * mm
+    hi = (model.surface_index.max(0) + model.origin_index + 0.5) * v * mm
+    F = result.F
+    finite = np.isfinite(F)
+    if finite.any():
+        flat = np.flatnonzero(finite.ravel())
+        order = flat[np.argsort(F.ravel()[flat], kind="stable")][: n_candidates + 1]
+        vals = F.ravel()[order]
+        norm = colors.LogNorm(vmin=max(vals.min(), 1e-6), vmax=max(vals.max(), vals.min() * 1.01))
+        K = F.shape[1]
+        segs = [np.stack([result.candidates.c1[i // K, i % K], result.candidates.c2[i // K, i % K]]) * mm for i in order[1:]]
+        if segs:
+            lc = Line3DCollection(segs, colors=cm.viridis(norm(vals[1:])), linewidths=1.5)
+            ax.add_collection3d(lc)
+        sm = cm.ScalarMappable(norm=norm, cmap="viridis")
+        fig.colorbar(sm, ax=ax, shrink=0.6, pad=0.1, label="F (lower is better)")
+    if result.grasps:
+        g = result.grasps[0]
+        parts = hand_boxes(result.config.hand, g.hand2obj, g.width)
+        col = {"finger1": (0.85, 0.25, 0.2, 0.9), "finger2": (0.85, 0.25, 0.2, 0.9), "palm": (0.3, 0.3, 0.35, 0.8)}
+        for name, faces in parts.items():
+            ax.add_collection3d(Poly3DCollection(faces * mm, facecolors=col[name], edgecolors=(0, 0, 0, 0.6), linewidths=0.5))
+            lo = np.minimum(lo, faces.reshape(-1, 3).min(0) * mm)
+            hi = np.maximum(hi, faces.reshape(-1, 3).max(0) * mm)
+        ax.scatter(*(np.stack([g.contact1, g.contact2]) * mm).T, color="k", s=20, depthshade=False)
+        ax.set_title(title or f"best grasp: F = {g.F:.3f}  (F1 {g.terms['F1']:.3f}, F2 {g.terms['F2']:.3f}), width {g.width * mm:.1f} mm")
+    else:
+        ax.set_title(title or "no feasible grasp")
+    _equal_axes(ax, lo, hi)
+    ax.view_init(elev=elev, azim=azim)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def plot_displacement_curves(curves: dict, path: str | os.PathLike, *, title: str = "", size_px: tuple[int, int] = (900, 500)) -> None:
+    """F against the grasp's y displacement (the paper's Figs. 7–8).
+
+    Parameters
+    ----------
+    curves : dict of str to (y, F)
+        Label → arrays of y (m) and F.
+    path : path-like
+    title : str
+    size_px : (int, int)
+    """
+    fig = _figure(*size_px)
+    ax = fig.add_subplot(1, 1, 1)
+    for label, (y, F) in curves.items():
+        y, F = np.asarray(y), np.asarray(F)
+        ax.plot(y * 1000, F, marker="o", ms=3, label=label)
+        if len(F):
+            i = int(np.argmin(F))
+            ax.plot([y[i] * 1000], [F[i]], "k*", ms=10)
+    ax.set_xlabel("displacement y along the long side [mm]")
+    ax.set_ylabel("F (lower is better)")
+    ax.set_yscale("log")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    ax.set_title(title)
     fig.tight_layout()
     _save(fig, path)

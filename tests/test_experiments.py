@@ -1,0 +1,45 @@
+import numpy as np
+import pytest
+
+from voxgrasp.experiments import experiment_fig5, experiment_fig7, experiment_fig8
+
+
+@pytest.fixture(scope="module")
+def fig7():
+    return experiment_fig7(seeds=(0, 1, 2, 3, 4))
+
+
+@pytest.fixture(scope="module")
+def fig8():
+    return experiment_fig8(seeds=(0, 1, 2, 3, 4))
+
+
+def test_fig7_minimum_at_the_centre_of_the_box(fig7):
+    a = fig7.summary["argmin_y_m"]
+    assert abs(a["exact"][0]) <= 0.005 + 1e-9
+    assert all(abs(y) <= 0.010 + 1e-9 for y in a["shape_error"])
+
+
+def test_fig7_curve_rises_towards_the_ends(fig7):
+    rows = [r for r in fig7.rows if r["error"] == "exact"]
+    y = np.array([r["y_mm"] for r in rows])
+    F = np.array([r["F"] for r in rows])
+    assert F[np.abs(y) >= 40].min() > 2 * F.min()
+
+
+def test_fig8_minimum_beside_the_hollow(fig8):
+    a = fig8.summary["argmin_y_m"]
+    for y in a["exact"] + a["shape_error"]:
+        assert 0.010 < abs(y) < 0.045
+
+
+def test_fig5_every_object_has_a_feasible_grasp_within_the_opening():
+    r = experiment_fig5()
+    assert r.summary["all_feasible_within_opening"]
+    assert len(r.rows) == 12
+
+
+def test_results_are_written(tmp_path, fig7):
+    paths = fig7.write(tmp_path)
+    assert [p.name for p in paths] == ["fig7.md", "fig7.csv"]
+    assert "argmin" in paths[0].read_text() and paths[1].read_text().startswith("object,error,seed,y_mm")

@@ -1,0 +1,159 @@
+import numpy as np
+import pytest
+
+from conftest import dense_box
+from voxgrasp.figures import hand_boxes
+from voxgrasp.grasp_search import REASON_KEYS, SearchConfig, closing_basis, search_candidates
+from voxgrasp.hand import HandConfig
+from voxgrasp.objects import make_object
+from voxgrasp.oriented_points import OrientedPoints
+from voxgrasp.shape_error import PAPER_SHAPE_ERROR
+from voxgrasp.voxel_model import build_voxel_model
+
+V = 0.005
+
+
+def _voxel_at(model, point):
+    d = np.linalg.norm(model.surface_centres - point, axis=1)
+    p = int(np.argmin(d))
+    assert d[p] < 1e-9
+    return p
+
+
+def _reason(cand, p, k):
+    return REASON_KEYS[int(cand.reason[p, k])]
+
+
+@pytest.fixture(scope="module")
+def big_box():
+    # 40 mm thick (fits the hand), 200 x 200 mm faces: a pad in the middle of a face sees only that face
+    rng = np.random.default_rng(0)
+    c = dense_box((0.04, 0.2, 0.2), 400_000, rng, centre=(0, 0, 0.1))
+    return build_voxel_model(c)
+
+
+# a pad well inside a large face has the rest of the face behind it, where the palm would be:
+# the contact oracles use a hand reduced to its two pads (no palm, no approach sweep)
+PADS_ONLY = HandConfig(palm_depth=0.0, approach_distance=0.0)
+
+
+def test_pad_on_a_flat_face_touches_pad_area_over_voxel_area(big_box):
+    cand = search_candidates(big_box, PADS_ONLY)
+    p = _voxel_at(big_box, np.array([0.02, 0.0, 0.1]))
+    expected = 0.060 * 0.030 / V**2  # 72 voxels
+    k_all = np.arange(cand.reason.shape[1])
+    assert _reason(cand, p, 0) == "feasible"
+    # axis-aligned: exactly the pad area; every rotation: within one row of the pad (12 voxels)
+    assert cand.s1[p, 0] / V**2 == pytest.approx(expected, abs=1e-9)
+    ok = cand.reason[p] == 0
+    assert ok.sum() >= len(k_all) // 2
+    assert (np.abs(cand.s1[p, ok] / V**2 - expected) <= 12).all()
+    assert (np.abs(cand.s2[p, ok] / V**2 - expected) <= 12).all()
+    assert cand.width[p, 0] == pytest.approx(0.04, abs=1e-9)
+
+
+def test_full_hand_on_a_large_face_collides(big_box):
+    cand = search_candidates(big_box)
+    p = _voxel_at(big_box, np.array([0.02, 0.0, 0.1]))
+    assert all(_reason(cand, p, k) == "collision" for k in range(cand.reason.shape[1]))
+
+
+def test_hand_frame_is_right_handed_and_on_the_axis(big_box):
+    cand = search_candidates(big_box, PADS_ONLY)
+    p = _voxel_at(big_box, np.array([0.02, 0.0, 0.1]))
+    T = cand.hand2obj[p, 0]
+    R = T[:3, :3]
+    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+    assert np.linalg.det(R) == pytest.approx(1.0)
+    np.testing.assert_allclose(T[:3, 0], [0, 0, -1], atol=1e-12)  # rotation 0: straight down
+    np.testing.assert_allclose(T[:3, 1], [-1, 0, 0], atol=1e-12)  # closing into the object
+    np.testing.assert_allclose(T[:3, 3], [0, 0, 0.1], atol=1e-12)  # midway between the pads
+
+
+def test_face_wider_than_the_opening_is_rejected_for_width():
+    rng = np.random.default_rng(1)
+    m = build_voxel_model(dense_box((0.1, 0.05, 0.06), 200_000, rng, centre=(0, 0, 0.03)))
+    cand = search_candidates(m)
+    p = _voxel_at(m, np.array([0.05, 0.0, 0.03]))
+    assert all(_reason(cand, p, k) == "too_wide" for k in range(cand.reason.shape[1]))
+    q = _voxel_at(m, np.array([0.0, 0.025, 0.03]))  # across the 50 mm side it fits
+    assert (cand.reason[q] == 0).any()
+
+
+def test_palm_collides_with_the_upper_cylinder():
+    m = build_voxel_model(make_object("cylinders", seed=0))
+    cand = search_candidates(m)
+    c = m.surface_centres
+    side = np.flatnonzero((np.abs(c[:, 1]) < 1e-9) & (np.abs(c[:, 0] - 0.03) < 1e-9) & (np.abs(c[:, 2] - 0.03) < 1e-9))
+    assert len(side) == 1
+    assert _reason(cand, side[0], 0) == "collision"
+
+
+def test_hand_never_below_the_support_plane():
+    m = build_voxel_model(make_object("bottle", seed=0, shape_error=PAPER_SHAPE_ERROR))
+    hand = HandConfig()
+    cand = search_candidates(m, hand)
+    ps, ks = np.nonzero(cand.feasible)
+    assert len(ps) > 100
+    for p, k in zip(ps, ks):
+        T = cand.hand2obj[p, k]
+        pre = T.copy()
+        pre[:3, 3] -= hand.approach_distance * T[:3, 0]
+        for pose in (T, pre):
+            low = min(f[..., 2].min() for f in hand_boxes(hand, pose, cand.width[p, k]).values())
+            assert low >= cand.support_z - 1e-9
+
+
+def test_support_plane_can_be_raised():
+    m = build_voxel_model(make_object("box", seed=0))
+    low = search_candidates(m)
+    high = search_candidates(m, config=SearchConfig(support_z=0.02))
+    assert high.feasible.sum() < low.feasible.sum()
+    assert high.counts_by_reason()["support"] > low.counts_by_reason()["support"]
+
+
+def test_rotation_zero_points_down():
+    e, u, w = closing_basis(np.array([[1.0, 0, 0], [0, 0, 1.0], [0.6, 0, 0.8]]))
+    np.testing.assert_allclose(u[0], [0, 0, -1])
+    np.testing.assert_allclose(np.einsum("ij,ij->i", u, e), 0, atol=1e-12)
+    np.testing.assert_allclose(np.cross(e, u), w)
+
+
+def _best_f1(model):
+    from voxgrasp.planner import plan
+
+    r = plan(model, top=1)
+    return r
+
+
+def test_moving_and_turning_the_object_moves_the_grasps():
+    cloud = make_object("hollow_box", seed=0)
+    a = _best_f1(build_voxel_model(cloud))
+    # translate by whole voxels and turn 90 degrees about z: the lattice maps onto itself
+    T = np.eye(4)
+    T[:3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]
+    T[:3, 3] = [7 * V, -3 * V, 0.0]
+    moved = cloud.transformed(T)
+    b = _best_f1(build_voxel_model(moved))
+    np.testing.assert_allclose(np.sort(a.F[np.isfinite(a.F)]), np.sort(b.F[np.isfinite(b.F)]), rtol=1e-9)
+    ga, gb = a.grasps[0], b.grasps[0]
+    assert gb.F == pytest.approx(ga.F, rel=1e-9)
+    # the best grasp of the moved object is the moved image of a best grasp of the original
+    images = (T @ a.candidates.hand2obj[np.isclose(a.F, ga.F, rtol=1e-9)])[:, :3, 3]
+    assert np.min(np.linalg.norm(images - gb.hand2obj[:3, 3], axis=1)) < 1e-9
+
+
+def test_search_is_deterministic():
+    m = build_voxel_model(make_object("sphere", seed=3, shape_error=PAPER_SHAPE_ERROR))
+    a, b = search_candidates(m), search_candidates(m)
+    np.testing.assert_array_equal(a.reason, b.reason)
+    np.testing.assert_array_equal(np.nan_to_num(a.s1), np.nan_to_num(b.s1))
+
+
+def test_bad_search_config():
+    from voxgrasp.errors import VoxgraspError
+
+    with pytest.raises(VoxgraspError, match="divide 360"):
+        SearchConfig(rotation_step_deg=7)
+    with pytest.raises(VoxgraspError):
+        SearchConfig(normal_tolerance_deg=95)

@@ -1,0 +1,72 @@
+import json
+
+import numpy as np
+import pytest
+
+from conftest import dense_box
+from voxgrasp.objective import ObjectiveConfig, objective
+from voxgrasp.objects import make_object
+from voxgrasp.planner import PlanConfig, plan
+from voxgrasp.shape_error import PAPER_SHAPE_ERROR
+
+
+@pytest.fixture(scope="module")
+def box_plan():
+    return plan(make_object("box", seed=0, shape_error=PAPER_SHAPE_ERROR), top=5)
+
+
+def test_grasps_are_ranked_and_complete(box_plan):
+    g = box_plan.grasps
+    assert [x.rank for x in g] == [1, 2, 3, 4, 5]
+    assert all(a.F <= b.F for a, b in zip(g, g[1:]))
+    best = g[0]
+    assert best.F == pytest.approx(1.0 * best.terms["F1"] + 0.1 * best.terms["F2"])
+    assert 0 < best.width <= 0.08
+    R = best.hand2obj[:3, :3]
+    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-9)
+    # both contacts lie on the closing axis side of the hand, finger 1 first
+    assert (best.contact2 - best.contact1) @ best.closing > 0
+
+
+def test_counts_add_up(box_plan):
+    r = box_plan
+    assert r.n_feasible + sum(r.rejected.values()) == r.n_candidates == r.model.n_surface * 36
+
+
+def test_json_has_everything(box_plan):
+    d = json.loads(json.dumps(box_plan.to_dict()))
+    g = d["grasps"][0]
+    for key in ("rank", "F", "terms", "s1_m2", "s2_m2", "width_m", "contact1_m", "contact2_m", "hand2obj", "approach", "closing"):
+        assert key in g
+    assert d["model"]["surface_voxels"] == box_plan.model.n_surface
+    assert d["candidates"]["evaluated"] == box_plan.n_candidates
+    assert set(d["timings_s"]) >= {"voxelize", "search", "score", "total"}
+    assert d["config"]["hand"]["max_opening"] == 0.08 and d["voxgrasp"]
+
+
+def test_object_wider_than_the_hand_says_why():
+    cube = dense_box((0.1, 0.1, 0.1), 100_000, np.random.default_rng(0), centre=(0, 0, 0.05))
+    r = plan(cube)
+    assert r.grasps == () and r.n_feasible == 0
+    why = r.why_none()
+    assert "wider than the 80 mm opening" in why and "too_wide" in why
+    assert max(r.rejected, key=r.rejected.get) == "too_wide"
+
+
+def test_plans_are_deterministic():
+    a = plan(make_object("bottle", seed=4, shape_error=PAPER_SHAPE_ERROR))
+    b = plan(make_object("bottle", seed=4, shape_error=PAPER_SHAPE_ERROR))
+    np.testing.assert_array_equal(a.F, b.F)
+    assert [g.p1 for g in a.grasps] == [g.p1 for g in b.grasps]
+
+
+def test_zero_weight_terms_are_left_out():
+    F = objective({"F1": np.array([1.0, 2.0]), "F2": np.array([np.inf, 1.0])}, ObjectiveConfig(w2=0.0))
+    np.testing.assert_array_equal(F, [1.0, 2.0])
+
+
+def test_heavier_balance_weight_moves_the_hollow_box_grasp_to_the_centre():
+    # with w2 large, balance dominates and the grasp returns over the hollow (the paper's trade-off)
+    cfg = PlanConfig(objective=ObjectiveConfig(w2=10.0))
+    r = plan(make_object("hollow_box", seed=0), cfg, top=1)
+    assert abs(r.grasps[0].hand2obj[1, 3]) < 0.006
