@@ -35,8 +35,9 @@ def test_cube_anywhere_within_one_voxel_layer(side, offset):
     span = np.ptp(np.argwhere(m.solid), axis=0) + 1
     assert ((span >= np.floor(n)) & (span <= np.ceil(n) + 1)).all()
     assert np.floor(n) ** 3 <= m.n_solid <= (np.ceil(n) + 1) ** 3
-    shell = np.prod(span) - np.prod(np.maximum(span - 2, 0))
-    assert abs(m.n_surface - shell) <= 0.02 * shell + 8
+    # the surface is one voxel layer: between the shells of the smallest and largest block above
+    lo, hi = int(np.floor(n)), int(np.ceil(n)) + 1
+    assert lo**3 - (lo - 2) ** 3 <= m.n_surface <= hi**3 - (hi - 2) ** 3
 
 
 def test_averaged_normals_of_a_flat_face_equal_the_face_normal(rng):

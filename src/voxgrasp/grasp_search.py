@@ -36,6 +36,13 @@ lies within ``contact_depth`` of that end.
 * No part of the hand, at the grasp or at the pre-grasp pose, may go below the
   support plane (``support``).
 
+Closing axes.  Surface voxels whose normals fall in the same direction bin
+(``axis_bin_deg``, 2° by default) share one closing axis, their mean normal:
+the columns are built once per bin, and each P1's pad is centred on the
+centre of its own column.  On a flat face all voxels share the face normal
+exactly; on curved faces the axis used differs from P1's own normal by at
+most about a degree.
+
 Rotations ξ are measured from the approach direction closest to straight
 down (``-z`` projected onto the pad plane), so a top-down approach is always
 one of the rotations tried.
@@ -97,6 +104,10 @@ class SearchConfig:
         The hand must stay this far above the support plane, m.
     vertical_tolerance_deg : float
         Grasp axes this close to vertical get F2 = 1 (see :mod:`voxgrasp.gravity_balance`).
+    axis_bin_deg : float
+        Closing axes are grouped in direction bins of about this size, degrees;
+        the voxels of a group share one closing axis (their mean normal), so the
+        columns are built once per group (0: one group per voxel, exact normals).
     """
 
     rotation_step_deg: float = 10.0
@@ -107,6 +118,7 @@ class SearchConfig:
     support_z: float | None = None
     support_margin: float = 0.0
     vertical_tolerance_deg: float = 10.0
+    axis_bin_deg: float = 2.0
 
     def __post_init__(self) -> None:
         k = 360.0 / self.rotation_step_deg if self.rotation_step_deg > 0 else 0.0
@@ -248,190 +260,245 @@ def _cell_lists(hand: HandConfig, v: float, K: int, H: int, sub: int = 8):
 
 @numba.njit(cache=True)
 def _search_kernel(
-    centres, normals, consistency, order, bucket_keys, bucket_of, nb_offsets,
-    e_all, u_all, w_all,
+    centres, normals, consistency, group_ptr, group_members, ge, gu, gw,
     v, H, K, fp_ptr, fp_i, fp_j, fp_w, pm_ptr, pm_i, pm_j,
     L, W, max_open, T, Pd, Pw, clear, D_app,
-    cd, cos_tol, min_area, min_consistency, z_floor,
-    reason, width_out, s1_out, s2_out, c1_out, c2_out, dfront_out,
+    cd, cos_tol, min_area, min_consistency, z_floor, map_side,
+    reason, width_out, s1_out, s2_out, c1_out, c2_out, origin_out,
 ):
     M = centres.shape[0]
-    side = 2 * H + 1
-    ncell = side * side
+    ncell = map_side * map_side
     stamp = np.full(ncell, -1, np.int64)
     fstamp = np.full(ncell, -1, np.int64)
     bstamp = np.full(ncell, -1, np.int64)
     dmin = np.zeros(ncell)
     dmax = np.zeros(ncell)
-    tmp_c = np.empty(M, np.int64)
-    tmp_d = np.empty(M)
-    tmp_f = np.empty(M, np.int8)
-    c0 = H * side + H
+    s_all = np.empty(M)
+    t_all = np.empty(M)
+    d_all = np.empty(M)
+    c_all = np.empty(M, np.int64)
+    f_all = np.empty(M, np.int8)
     inv_v = 1.0 / v
     Ph = max_open / 2 + T
     va = v * v
-    for p in range(M):
-        if consistency[p] < min_consistency:
-            for k in range(K):
-                reason[p, k] = 7
-            continue
-        ex, ey, ez = e_all[p, 0], e_all[p, 1], e_all[p, 2]
-        ux, uy, uz = u_all[p, 0], u_all[p, 1], u_all[p, 2]
-        wx, wy, wz = w_all[p, 0], w_all[p, 1], w_all[p, 2]
-        px, py, pz = centres[p, 0], centres[p, 1], centres[p, 2]
-        # pass 1: the columns under the hand
-        nt = 0
-        bkey = bucket_of[p]
-        for o in range(nb_offsets.shape[0]):
-            key = bkey + nb_offsets[o]
-            lo = np.searchsorted(bucket_keys, key)
-            hi = np.searchsorted(bucket_keys, key, side="right")
-            for r in range(lo, hi):
-                q = order[r]
-                rx = centres[q, 0] - px
-                ry = centres[q, 1] - py
-                rz = centres[q, 2] - pz
-                # cell index shifted by H so that int() truncation is a floor
-                fi = (rx * ux + ry * uy + rz * uz) * inv_v + H + 0.5
-                if fi < 0.0 or fi >= side:
-                    continue
-                fj = (rx * wx + ry * wy + rz * wz) * inv_v + H + 0.5
-                if fj < 0.0 or fj >= side:
-                    continue
-                d = rx * ex + ry * ey + rz * ez
-                c = int(fi) * side + int(fj)
-                if stamp[c] != p:
-                    stamp[c] = p
+    half = K // 2 if K % 2 == 0 else K
+    G = group_ptr.shape[0] - 1
+    for g in range(G):
+        ex, ey, ez = ge[g, 0], ge[g, 1], ge[g, 2]
+        ux, uy, uz = gu[g, 0], gu[g, 1], gu[g, 2]
+        wx, wy, wz = gw[g, 0], gw[g, 1], gw[g, 2]
+        # pass 1: every surface voxel into the columns of this closing axis
+        smin = 1e30
+        tmin = 1e30
+        for q in range(M):
+            x, y, z = centres[q, 0], centres[q, 1], centres[q, 2]
+            s = (x * ux + y * uy + z * uz) * inv_v
+            t = (x * wx + y * wy + z * wz) * inv_v
+            s_all[q] = s
+            t_all[q] = t
+            d_all[q] = x * ex + y * ey + z * ez
+            if s < smin:
+                smin = s
+            if t < tmin:
+                tmin = t
+        i0 = np.floor(smin + 0.5) - H  # cell (i0, j0) is map cell (0, 0)
+        j0 = np.floor(tmin + 0.5) - H
+        for q in range(M):
+            i = int(np.floor(s_all[q] + 0.5) - i0)
+            j = int(np.floor(t_all[q] + 0.5) - j0)
+            c = i * map_side + j
+            d = d_all[q]
+            c_all[q] = c
+            if stamp[c] != g:
+                stamp[c] = g
+                dmin[c] = d
+                dmax[c] = d
+            else:
+                if d < dmin[c]:
                     dmin[c] = d
+                if d > dmax[c]:
                     dmax[c] = d
-                else:
-                    if d < dmin[c]:
-                        dmin[c] = d
-                    if d > dmax[c]:
-                        dmax[c] = d
-                cosn = -(normals[q, 0] * ex + normals[q, 1] * ey + normals[q, 2] * ez)
-                tmp_c[nt] = c
-                tmp_d[nt] = d
-                tmp_f[nt] = 1 if cosn >= cos_tol else (2 if cosn <= -cos_tol else 0)
-                nt += 1
-        # the axis column alone is wider than the opening: every rotation is too wide
-        if dmax[c0] - dmin[c0] > max_open + 1e-9:
-            for k in range(K):
-                reason[p, k] = 2
-            continue
+            cosn = -(normals[q, 0] * ex + normals[q, 1] * ey + normals[q, 2] * ez)
+            f_all[q] = 1 if cosn >= cos_tol else (2 if cosn <= -cos_tol else 0)
         # pass 2: which columns have a facing voxel at their near / far end
-        for n in range(nt):
-            c = tmp_c[n]
-            if tmp_f[n] == 1 and tmp_d[n] <= dmin[c] + cd:
-                fstamp[c] = p
-            elif tmp_f[n] == 2 and tmp_d[n] >= dmax[c] - cd:
-                bstamp[c] = p
-        for k in range(K):
-            xi = 2.0 * np.pi * k / K
-            cs = np.cos(xi)
-            sn = np.sin(xi)
-            d_front = 1e30
-            d_back = -1e30
-            for f in range(fp_ptr[k], fp_ptr[k + 1]):
-                c = (fp_i[f] + H) * side + (fp_j[f] + H)
-                if stamp[c] == p:
-                    if dmin[c] < d_front:
-                        d_front = dmin[c]
-                    if dmax[c] > d_back:
-                        d_back = dmax[c]
-            if d_front < -cd - 1e-9:
-                reason[p, k] = 1
+        for q in range(M):
+            c = c_all[q]
+            if f_all[q] == 1 and d_all[q] <= dmin[c] + cd:
+                fstamp[c] = g
+            elif f_all[q] == 2 and d_all[q] >= dmax[c] - cd:
+                bstamp[c] = g
+        for m in range(group_ptr[g], group_ptr[g + 1]):
+            p = group_members[m]
+            if consistency[p] < min_consistency:
+                for k in range(K):
+                    reason[p, k] = 7
                 continue
-            width = d_back - d_front
-            if width > max_open + 1e-9:
-                reason[p, k] = 2
+            ip = int(np.floor(s_all[p] + 0.5) - i0)
+            jp = int(np.floor(t_all[p] + 0.5) - j0)
+            dp = d_all[p]
+            # the pad is centred on the centre of P1's column
+            ds = (np.floor(s_all[p] + 0.5) - s_all[p]) * v
+            dt = (np.floor(t_all[p] + 0.5) - t_all[p]) * v
+            px = centres[p, 0] + ds * ux + dt * wx
+            py = centres[p, 1] + ds * uy + dt * wy
+            pz = centres[p, 2] + ds * uz + dt * wz
+            c0 = ip * map_side + jp
+            # the axis column alone is wider than the opening: every rotation is too wide
+            if dmax[c0] - dmin[c0] > max_open + 1e-9:
+                for k in range(K):
+                    reason[p, k] = 2
                 continue
-            n1 = 0.0
-            n1all = 0.0
-            n2 = 0.0
-            n2all = 0.0
-            si1 = 0.0
-            sj1 = 0.0
-            si2 = 0.0
-            sj2 = 0.0
-            for f in range(fp_ptr[k], fp_ptr[k + 1]):
-                c = (fp_i[f] + H) * side + (fp_j[f] + H)
-                if stamp[c] != p:
+            for kk in range(half):
+                # rotation kk + K/2 has the same footprint: share its column statistics
+                d_front = 1e30
+                d_back = -1e30
+                for f in range(fp_ptr[kk], fp_ptr[kk + 1]):
+                    c = (ip + fp_i[f]) * map_side + (jp + fp_j[f])
+                    if stamp[c] == g:
+                        if dmin[c] < d_front:
+                            d_front = dmin[c]
+                        if dmax[c] > d_back:
+                            d_back = dmax[c]
+                d_front -= dp
+                d_back -= dp
+                if d_front < -cd - 1e-9:
+                    reason[p, kk] = 1
+                    if half < K:
+                        reason[p, kk + half] = 1
                     continue
-                wgt = fp_w[f]
-                if dmin[c] <= d_front + cd:
-                    n1all += wgt
-                    if fstamp[c] == p:
-                        n1 += wgt
-                        si1 += wgt * fp_i[f]
-                        sj1 += wgt * fp_j[f]
-                if dmax[c] >= d_back - cd:
-                    n2all += wgt
-                    if bstamp[c] == p:
-                        n2 += wgt
-                        si2 += wgt * fp_i[f]
-                        sj2 += wgt * fp_j[f]
-            if n1 < 0.5 * n1all or n2 < 0.5 * n2all:
-                reason[p, k] = 3
-                continue
-            if min(n1, n2) * va < min_area - 1e-15 or n1 == 0.0 or n2 == 0.0:
-                reason[p, k] = 4
-                continue
-            # support plane: lowest point of fingers and palm at the grasp and the pre-grasp pose
-            az = cs * uz + sn * wz
-            bz = sn * uz - cs * wz
-            aa = abs(az)
-            ab = abs(bz)
-            ae = abs(ez)
-            mid = 0.5 * (d_front + d_back)
-            f1 = d_front - T / 2
-            f2 = d_back + T / 2
-            low = 1e30
-            for shift in (0.0, -D_app):
-                extra = 0.0 if shift == 0.0 else clear
-                zf1 = pz + shift * az + (f1 - extra) * ez - (L / 2 * aa + W / 2 * ab + T / 2 * ae)
-                zf2 = pz + shift * az + (f2 + extra) * ez - (L / 2 * aa + W / 2 * ab + T / 2 * ae)
-                zp = pz + (shift - L / 2 - Pd / 2) * az + mid * ez - (Pd / 2 * aa + Pw / 2 * ab + Ph * ae)
-                low = min(low, zf1, zf2, zp)
-            if low < z_floor - 1e-9:
-                reason[p, k] = 6
-                continue
-            # collision: columns behind the pads, under the palm's sweep, within its span
-            hit = False
-            for f in range(pm_ptr[k], pm_ptr[k + 1]):
-                c = (pm_i[f] + H) * side + (pm_j[f] + H)
-                if stamp[c] == p and dmax[c] >= mid - Ph and dmin[c] <= mid + Ph:
-                    hit = True
-                    break
-            if hit:
-                reason[p, k] = 5
-                continue
-            reason[p, k] = 0
-            width_out[p, k] = width
-            s1_out[p, k] = n1 * va
-            s2_out[p, k] = n2 * va
-            dfront_out[p, k] = d_front
-            a1 = si1 / n1 * v
-            b1 = sj1 / n1 * v
-            a2 = si2 / n2 * v
-            b2 = sj2 / n2 * v
-            c1_out[p, k, 0] = px + a1 * ux + b1 * wx + d_front * ex
-            c1_out[p, k, 1] = py + a1 * uy + b1 * wy + d_front * ey
-            c1_out[p, k, 2] = pz + a1 * uz + b1 * wz + d_front * ez
-            c2_out[p, k, 0] = px + a2 * ux + b2 * wx + d_back * ex
-            c2_out[p, k, 1] = py + a2 * uy + b2 * wy + d_back * ey
-            c2_out[p, k, 2] = pz + a2 * uz + b2 * wz + d_back * ez
+                width = d_back - d_front
+                if width > max_open + 1e-9:
+                    reason[p, kk] = 2
+                    if half < K:
+                        reason[p, kk + half] = 2
+                    continue
+                mid = 0.5 * (d_front + d_back)
+                counted = False
+                contact_reason = 0
+                n1 = 0.0
+                n2 = 0.0
+                si1 = 0.0
+                sj1 = 0.0
+                si2 = 0.0
+                sj2 = 0.0
+                for k in (kk, kk + half):
+                    if k >= K:
+                        continue
+                    xi = 2.0 * np.pi * k / K
+                    cs = np.cos(xi)
+                    sn = np.sin(xi)
+                    # support plane: lowest point of fingers and palm at the grasp and the pre-grasp pose
+                    az = cs * uz + sn * wz
+                    bz = sn * uz - cs * wz
+                    aa = abs(az)
+                    ab = abs(bz)
+                    ae = abs(ez)
+                    low = 1e30
+                    for shift in (0.0, -D_app):
+                        extra = 0.0 if shift == 0.0 else clear
+                        zf1 = pz + shift * az + (d_front - T / 2 - extra) * ez - (L / 2 * aa + W / 2 * ab + T / 2 * ae)
+                        zf2 = pz + shift * az + (d_back + T / 2 + extra) * ez - (L / 2 * aa + W / 2 * ab + T / 2 * ae)
+                        zp = pz + (shift - L / 2 - Pd / 2) * az + mid * ez - (Pd / 2 * aa + Pw / 2 * ab + Ph * ae)
+                        low = min(low, zf1, zf2, zp)
+                    if low < z_floor - 1e-9:
+                        reason[p, k] = 6
+                        continue
+                    if not counted:
+                        # contact areas, once for both rotations
+                        counted = True
+                        n1all = 0.0
+                        n2all = 0.0
+                        for f in range(fp_ptr[kk], fp_ptr[kk + 1]):
+                            c = (ip + fp_i[f]) * map_side + (jp + fp_j[f])
+                            if stamp[c] != g:
+                                continue
+                            wgt = fp_w[f]
+                            if dmin[c] - dp <= d_front + cd:
+                                n1all += wgt
+                                if fstamp[c] == g:
+                                    n1 += wgt
+                                    si1 += wgt * fp_i[f]
+                                    sj1 += wgt * fp_j[f]
+                            if dmax[c] - dp >= d_back - cd:
+                                n2all += wgt
+                                if bstamp[c] == g:
+                                    n2 += wgt
+                                    si2 += wgt * fp_i[f]
+                                    sj2 += wgt * fp_j[f]
+                        if n1 < 0.5 * n1all or n2 < 0.5 * n2all:
+                            contact_reason = 3
+                        elif min(n1, n2) * va < min_area - 1e-15 or n1 == 0.0 or n2 == 0.0:
+                            contact_reason = 4
+                    if contact_reason != 0:
+                        reason[p, k] = contact_reason
+                        continue
+                    # collision: columns behind the pads, under the palm's sweep, within its span
+                    hit = False
+                    lo_d = mid - Ph + dp
+                    hi_d = mid + Ph + dp
+                    for f in range(pm_ptr[k], pm_ptr[k + 1]):
+                        c = (ip + pm_i[f]) * map_side + (jp + pm_j[f])
+                        if stamp[c] == g and dmax[c] >= lo_d and dmin[c] <= hi_d:
+                            hit = True
+                            break
+                    if hit:
+                        reason[p, k] = 5
+                        continue
+                    reason[p, k] = 0
+                    width_out[p, k] = width
+                    s1_out[p, k] = n1 * va
+                    s2_out[p, k] = n2 * va
+                    a1 = si1 / n1 * v
+                    b1 = sj1 / n1 * v
+                    a2 = si2 / n2 * v
+                    b2 = sj2 / n2 * v
+                    c1_out[p, k, 0] = px + a1 * ux + b1 * wx + d_front * ex
+                    c1_out[p, k, 1] = py + a1 * uy + b1 * wy + d_front * ey
+                    c1_out[p, k, 2] = pz + a1 * uz + b1 * wz + d_front * ez
+                    c2_out[p, k, 0] = px + a2 * ux + b2 * wx + d_back * ex
+                    c2_out[p, k, 1] = py + a2 * uy + b2 * wy + d_back * ey
+                    c2_out[p, k, 2] = pz + a2 * uz + b2 * wz + d_back * ez
+                    o = d_front + width / 2
+                    origin_out[p, k, 0] = px + o * ex
+                    origin_out[p, k, 1] = py + o * ey
+                    origin_out[p, k, 2] = pz + o * ez
 
 
-def _buckets(centres: np.ndarray, size: float):
-    """Sort points into cubic buckets of edge ``size``; keys and the 27 neighbour offsets."""
-    b = np.floor(centres / size).astype(np.int64)
-    b -= b.min(axis=0) - 1
-    dims = b.max(axis=0) + 2
-    keys = (b[:, 0] * dims[1] + b[:, 1]) * dims[2] + b[:, 2]
-    order = np.argsort(keys, kind="stable")
-    offs = np.array([(dx * dims[1] + dy) * dims[2] + dz for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)], np.int64)
-    return order.astype(np.int64), keys[order], keys, offs
+def group_axes(normals: np.ndarray, bin_deg: float) -> tuple[np.ndarray, np.ndarray]:
+    """Group surface voxels whose normals fall in the same direction bin.
+
+    Bins are cells of a cube map: the dominant axis of the normal, its sign,
+    and the two other components over the dominant one, rounded to steps of
+    ``tan(bin_deg)`` (rounding, not flooring, keeps the bins symmetric under
+    the object frame's 90° turns).
+
+    Returns
+    -------
+    labels : ndarray, shape (M,), int
+        Group of each voxel, numbered in order of first appearance.
+    axes : ndarray, shape (G, 3)
+        The mean normal of each group, normalised.
+    """
+    n = np.asarray(normals, float)
+    dom = np.argmax(np.abs(n), axis=1)
+    rows = np.arange(len(n))
+    lead = n[rows, dom]
+    q = np.tan(np.deg2rad(bin_deg)) if bin_deg > 0 else 0.0
+    others = np.stack([n[rows, (dom + 1) % 3], n[rows, (dom + 2) % 3]], axis=1) / lead[:, None]
+    if q > 0:
+        bins = np.round(others / q).astype(np.int64)
+    else:
+        bins = np.arange(len(n))[:, None].repeat(2, axis=1)
+    key = np.column_stack([dom, np.sign(lead).astype(np.int64), bins])
+    _, first, labels = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    # renumber groups in order of first appearance (deterministic, independent of key order)
+    rank = np.empty(len(first), np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(len(first))
+    labels = rank[labels.ravel()]
+    sums = np.zeros((len(first), 3))
+    np.add.at(sums, labels, n)
+    axes = sums / np.linalg.norm(sums, axis=1, keepdims=True)
+    return labels, axes
 
 
 def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config: SearchConfig = SearchConfig()) -> Candidates:
@@ -456,13 +523,16 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
     M = len(centres)
     ok_normal = np.linalg.norm(normals, axis=1) > 0.5
     safe = np.where(ok_normal[:, None], normals, np.array([0.0, 0.0, 1.0]))
-    e, u, w = closing_basis(safe)
+    labels, axes = group_axes(safe, config.axis_bin_deg)
+    order = np.argsort(labels, kind="stable")
+    group_ptr = np.concatenate([[0], np.cumsum(np.bincount(labels, minlength=len(axes)))]).astype(np.int64)
+    ge, gu, gw = closing_basis(axes)
     consistency = np.where(ok_normal, model.normal_consistency, 0.0)
     support_z = float(centres[:, 2].min()) if config.support_z is None else float(config.support_z)
     r_lat = np.hypot(hand.pad_length / 2 + hand.palm_depth + hand.approach_distance, max(hand.palm_width, hand.pad_width) / 2)
     H = int(np.ceil(r_lat / v)) + 1
-    reach = np.hypot((H + 1) * v * np.sqrt(2), hand.max_opening + hand.finger_thickness + 2 * v)
-    order, bucket_keys, bucket_of, offs = _buckets(centres, reach)
+    span = np.linalg.norm(centres.max(axis=0) - centres.min(axis=0))
+    map_side = int(np.ceil(span / v)) + 2 * H + 3
     fp_ptr, fp_i, fp_j, fp_w, pm_ptr, pm_i, pm_j = _cell_lists(hand, float(v), K, H)
     reason = np.zeros((M, K), np.int8)
     width = np.full((M, K), np.nan)
@@ -470,35 +540,33 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
     s2 = np.zeros((M, K))
     c1 = np.full((M, K, 3), np.nan)
     c2 = np.full((M, K, 3), np.nan)
-    dfront = np.full((M, K), np.nan)
+    origin = np.full((M, K, 3), np.nan)
     _search_kernel(
-        centres, normals, consistency, order, bucket_keys, bucket_of, offs,
-        np.ascontiguousarray(e), np.ascontiguousarray(u), np.ascontiguousarray(w),
+        centres, normals, consistency, group_ptr, order.astype(np.int64),
+        np.ascontiguousarray(ge), np.ascontiguousarray(gu), np.ascontiguousarray(gw),
         float(v), int(H), int(K), fp_ptr, fp_i, fp_j, fp_w, pm_ptr, pm_i, pm_j,
         hand.pad_length, hand.pad_width, hand.max_opening, hand.finger_thickness, hand.palm_depth,
         hand.palm_width, hand.approach_clearance, hand.approach_distance,
         config.contact_depth * v, float(np.cos(np.deg2rad(config.normal_tolerance_deg))), config.min_contact_area,
-        config.min_normal_consistency, support_z + config.support_margin,
-        reason, width, s1, s2, c1, c2, dfront,
+        config.min_normal_consistency, support_z + config.support_margin, int(map_side),
+        reason, width, s1, s2, c1, c2, origin,
     )
-    hand2obj = _hand_poses(centres, e, u, w, K, dfront, width, v, reason == 0)
+    hand2obj = _hand_poses(ge[labels], gu[labels], gw[labels], K, origin, reason == 0)
     return Candidates(reason, width, s1, s2, c1, c2, hand2obj, 2 * np.pi * np.arange(K) / K, support_z, time.perf_counter() - t0)
 
 
-def _hand_poses(centres, e, u, w, K, dfront, width, v, feasible) -> np.ndarray:
+def _hand_poses(e, u, w, K, origin, feasible) -> np.ndarray:
     """hand2obj for every candidate (identity where infeasible)."""
-    M = len(centres)
+    M = len(e)
     xi = 2 * np.pi * np.arange(K) / K
     cs, sn = np.cos(xi)[None, :, None], np.sin(xi)[None, :, None]
     a = cs * u[:, None, :] + sn * w[:, None, :]
     y = np.broadcast_to(e[:, None, :], (M, K, 3))
-    z = np.cross(a, y)
-    origin = centres[:, None, :] + (np.nan_to_num(dfront) + np.nan_to_num(width) / 2)[..., None] * y
     T = np.zeros((M, K, 4, 4))
     T[..., :3, 0] = a
     T[..., :3, 1] = y
-    T[..., :3, 2] = z
-    T[..., :3, 3] = origin
+    T[..., :3, 2] = np.cross(a, y)
+    T[..., :3, 3] = np.nan_to_num(origin)
     T[..., 3, 3] = 1.0
     T[~feasible] = np.eye(4)
     return T
