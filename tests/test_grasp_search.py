@@ -61,7 +61,7 @@ def test_full_hand_on_a_large_face_collides(big_box):
 def test_hand_frame_is_right_handed_and_on_the_axis(big_box):
     cand = search_candidates(big_box, PADS_ONLY)
     p = _voxel_at(big_box, np.array([0.02, 0.0, 0.1]))
-    T = cand.hand2obj[p, 0]
+    T = cand.hand2obj(p, 0)
     R = T[:3, :3]
     np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
     assert np.linalg.det(R) == pytest.approx(1.0)
@@ -96,7 +96,7 @@ def test_hand_never_below_the_support_plane():
     ps, ks = np.nonzero(cand.feasible)
     assert len(ps) > 100
     for p, k in zip(ps, ks):
-        T = cand.hand2obj[p, k]
+        T = cand.hand2obj(p, k)
         pre = T.copy()
         pre[:3, 3] -= hand.approach_distance * T[:3, 0]
         for pose in (T, pre):
@@ -143,7 +143,7 @@ def test_moving_and_turning_the_object_moves_the_grasps():
     ga, gb = a.grasps[0], b.grasps[0]
     assert gb.F == pytest.approx(ga.F, rel=1e-9)
     # the best grasp of the moved object is the moved image of a best grasp of the original
-    images = (T @ a.candidates.hand2obj[np.isclose(a.F, ga.F, rtol=1e-9)])[:, :3, 3]
+    images = (T @ a.candidates.hand2obj(*np.nonzero(np.isclose(a.F, ga.F, rtol=1e-9))))[:, :3, 3]
     assert np.min(np.linalg.norm(images - gb.hand2obj[:3, 3], axis=1)) < 1e-9
 
 

@@ -88,7 +88,7 @@ def top_grasp_curve(result, *, max_tilt_deg: float = 10.0) -> tuple[np.ndarray, 
         Best F in each bin and its terms.
     """
     cand = result.candidates
-    T = cand.hand2obj[:, 0]  # rotation 0
+    T = cand.hand2obj(np.arange(cand.reason.shape[0]), 0)  # rotation 0
     F = result.F[:, 0]
     a, e = T[:, :3, 0], T[:, :3, 1]
     cos_t = np.cos(np.deg2rad(max_tilt_deg))

@@ -152,8 +152,11 @@ class Candidates:
         Contact areas of pad 1 and pad 2, m².
     c1, c2 : ndarray, shape (M, K, 3)
         Centres of the contact patches, m, object frame.
-    hand2obj : ndarray, shape (M, K, 4, 4)
-        Hand poses (see :mod:`voxgrasp.hand` for the frame).
+    axes : ndarray, shape (M, 3, 3)
+        Per surface voxel, rows: the closing axis ``e`` and the in-plane
+        basis ``u``, ``w`` of its direction bin (see :func:`closing_basis`).
+    origin : ndarray, shape (M, K, 3)
+        Grasp centres (hand-frame origins), m; NaN where infeasible.
     xi : ndarray, shape (K,)
         The rotations, radians.
     support_z : float
@@ -168,7 +171,8 @@ class Candidates:
     s2: np.ndarray
     c1: np.ndarray
     c2: np.ndarray
-    hand2obj: np.ndarray
+    axes: np.ndarray
+    origin: np.ndarray
     xi: np.ndarray
     support_z: float
     seconds: float
@@ -177,6 +181,23 @@ class Candidates:
     def feasible(self) -> np.ndarray:
         """Boolean mask (M, K) of feasible candidates."""
         return self.reason == 0
+
+    def hand2obj(self, p, k) -> np.ndarray:
+        """Hand poses of candidates ``(p, k)`` (integers or index arrays), shape (..., 4, 4).
+
+        Columns: approach, closing, third axis, origin (see :mod:`voxgrasp.hand`).
+        """
+        p, k = np.broadcast_arrays(np.asarray(p), np.asarray(k))
+        e, u, w = self.axes[p, 0], self.axes[p, 1], self.axes[p, 2]
+        xi = self.xi[k][..., None]
+        a = np.cos(xi) * u + np.sin(xi) * w
+        T = np.zeros(p.shape + (4, 4))
+        T[..., :3, 0] = a
+        T[..., :3, 1] = e
+        T[..., :3, 2] = np.cross(a, e)
+        T[..., :3, 3] = self.origin[p, k]
+        T[..., 3, 3] = 1.0
+        return T
 
     def counts_by_reason(self) -> dict[str, int]:
         """How many candidates ended with each reason (feasible included)."""
@@ -268,11 +289,11 @@ def _search_kernel(
 ):
     M = centres.shape[0]
     ncell = map_side * map_side
-    stamp = np.full(ncell, -1, np.int64)
-    fstamp = np.full(ncell, -1, np.int64)
-    bstamp = np.full(ncell, -1, np.int64)
-    dmin = np.zeros(ncell)
-    dmax = np.zeros(ncell)
+    # empty columns have dmin = +inf and dmax = -inf, so min/max need no occupancy test
+    dmin = np.full(ncell, np.inf)
+    dmax = np.full(ncell, -np.inf)
+    fflag = np.zeros(ncell, np.bool_)
+    bflag = np.zeros(ncell, np.bool_)
     s_all = np.empty(M)
     t_all = np.empty(M)
     d_all = np.empty(M)
@@ -309,24 +330,19 @@ def _search_kernel(
             c = i * map_side + j
             d = d_all[q]
             c_all[q] = c
-            if stamp[c] != g:
-                stamp[c] = g
+            if d < dmin[c]:
                 dmin[c] = d
+            if d > dmax[c]:
                 dmax[c] = d
-            else:
-                if d < dmin[c]:
-                    dmin[c] = d
-                if d > dmax[c]:
-                    dmax[c] = d
             cosn = -(normals[q, 0] * ex + normals[q, 1] * ey + normals[q, 2] * ez)
             f_all[q] = 1 if cosn >= cos_tol else (2 if cosn <= -cos_tol else 0)
         # pass 2: which columns have a facing voxel at their near / far end
         for q in range(M):
             c = c_all[q]
             if f_all[q] == 1 and d_all[q] <= dmin[c] + cd:
-                fstamp[c] = g
+                fflag[c] = True
             elif f_all[q] == 2 and d_all[q] >= dmax[c] - cd:
-                bstamp[c] = g
+                bflag[c] = True
         for m in range(group_ptr[g], group_ptr[g + 1]):
             p = group_members[m]
             if consistency[p] < min_consistency:
@@ -348,30 +364,63 @@ def _search_kernel(
                 for k in range(K):
                     reason[p, k] = 2
                 continue
+            # bounds of the pad depths, from the axis column: d_front in [-cd, ax_lo], d_back in [ax_hi, ax_lo + max_open]
+            ax_lo = dmin[c0] - dp
+            ax_hi = dmax[c0] - dp
             for kk in range(half):
+                # a rotation whose hand is below the support plane for every pad depth the
+                # footprint could give is rejected before the footprint is read
+                sure = 0
+                for k in (kk, kk + half):
+                    if k >= K:
+                        continue
+                    xi = 2.0 * np.pi * k / K
+                    az = np.cos(xi) * uz + np.sin(xi) * wz
+                    bz = np.sin(xi) * uz - np.cos(xi) * wz
+                    spread = L / 2 * abs(az) + W / 2 * abs(bz) + T / 2 * abs(ez)
+                    hf = (ax_lo if ez > 0 else -cd) - T / 2
+                    hb = (ax_lo + max_open if ez > 0 else ax_hi) + T / 2
+                    # each finger's lowest point at its highest over the allowed depths; the hand's
+                    # lowest point is at most the smallest of these
+                    best = 1e30
+                    for shift in (0.0, -D_app):
+                        extra = 0.0 if shift == 0.0 else clear
+                        best = min(best, pz + shift * az + (hf - extra) * ez - spread, pz + shift * az + (hb + extra) * ez - spread)
+                    if best < z_floor - 1e-9:
+                        sure += 1
+                        reason[p, k] = 6
+                if sure == (2 if half < K else 1):
+                    continue
                 # rotation kk + K/2 has the same footprint: share its column statistics
-                d_front = 1e30
-                d_back = -1e30
+                d_front = np.inf
+                d_back = -np.inf
+                early = 0
+                blocked_at = dp - cd - 1e-9
                 for f in range(fp_ptr[kk], fp_ptr[kk + 1]):
                     c = (ip + fp_i[f]) * map_side + (jp + fp_j[f])
-                    if stamp[c] == g:
-                        if dmin[c] < d_front:
-                            d_front = dmin[c]
-                        if dmax[c] > d_back:
-                            d_back = dmax[c]
-                d_front -= dp
-                d_back -= dp
-                if d_front < -cd - 1e-9:
-                    reason[p, kk] = 1
+                    if dmin[c] < d_front:
+                        d_front = dmin[c]
+                        if d_front < blocked_at:
+                            early = 1
+                            break
+                    if dmax[c] > d_back:
+                        d_back = dmax[c]
+                    if d_back - d_front > max_open + 1e-9:
+                        early = 2  # the width only grows: too wide already
+                        break
+                if early == 0:
+                    d_front -= dp
+                    d_back -= dp
+                    if d_front < -cd - 1e-9:
+                        early = 1
+                    elif d_back - d_front > max_open + 1e-9:
+                        early = 2
+                if early != 0:
+                    reason[p, kk] = early
                     if half < K:
-                        reason[p, kk + half] = 1
+                        reason[p, kk + half] = early
                     continue
                 width = d_back - d_front
-                if width > max_open + 1e-9:
-                    reason[p, kk] = 2
-                    if half < K:
-                        reason[p, kk + half] = 2
-                    continue
                 mid = 0.5 * (d_front + d_back)
                 counted = False
                 contact_reason = 0
@@ -410,18 +459,16 @@ def _search_kernel(
                         n2all = 0.0
                         for f in range(fp_ptr[kk], fp_ptr[kk + 1]):
                             c = (ip + fp_i[f]) * map_side + (jp + fp_j[f])
-                            if stamp[c] != g:
-                                continue
                             wgt = fp_w[f]
                             if dmin[c] - dp <= d_front + cd:
                                 n1all += wgt
-                                if fstamp[c] == g:
+                                if fflag[c]:
                                     n1 += wgt
                                     si1 += wgt * fp_i[f]
                                     sj1 += wgt * fp_j[f]
                             if dmax[c] - dp >= d_back - cd:
                                 n2all += wgt
-                                if bstamp[c] == g:
+                                if bflag[c]:
                                     n2 += wgt
                                     si2 += wgt * fp_i[f]
                                     sj2 += wgt * fp_j[f]
@@ -438,7 +485,7 @@ def _search_kernel(
                     hi_d = mid + Ph + dp
                     for f in range(pm_ptr[k], pm_ptr[k + 1]):
                         c = (ip + pm_i[f]) * map_side + (jp + pm_j[f])
-                        if stamp[c] == g and dmax[c] >= lo_d and dmin[c] <= hi_d:
+                        if dmax[c] >= lo_d and dmin[c] <= hi_d:
                             hit = True
                             break
                     if hit:
@@ -463,6 +510,13 @@ def _search_kernel(
                     origin_out[p, k, 1] = py + o * ey
                     origin_out[p, k, 2] = pz + o * ez
 
+        # empty the columns this group used
+        for q in range(M):
+            c = c_all[q]
+            dmin[c] = np.inf
+            dmax[c] = -np.inf
+            fflag[c] = False
+            bflag[c] = False
 
 def group_axes(normals: np.ndarray, bin_deg: float) -> tuple[np.ndarray, np.ndarray]:
     """Group surface voxels whose normals fall in the same direction bin.
@@ -551,22 +605,5 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
         config.min_normal_consistency, support_z + config.support_margin, int(map_side),
         reason, width, s1, s2, c1, c2, origin,
     )
-    hand2obj = _hand_poses(ge[labels], gu[labels], gw[labels], K, origin, reason == 0)
-    return Candidates(reason, width, s1, s2, c1, c2, hand2obj, 2 * np.pi * np.arange(K) / K, support_z, time.perf_counter() - t0)
-
-
-def _hand_poses(e, u, w, K, origin, feasible) -> np.ndarray:
-    """hand2obj for every candidate (identity where infeasible)."""
-    M = len(e)
-    xi = 2 * np.pi * np.arange(K) / K
-    cs, sn = np.cos(xi)[None, :, None], np.sin(xi)[None, :, None]
-    a = cs * u[:, None, :] + sn * w[:, None, :]
-    y = np.broadcast_to(e[:, None, :], (M, K, 3))
-    T = np.zeros((M, K, 4, 4))
-    T[..., :3, 0] = a
-    T[..., :3, 1] = y
-    T[..., :3, 2] = np.cross(a, y)
-    T[..., :3, 3] = np.nan_to_num(origin)
-    T[..., 3, 3] = 1.0
-    T[~feasible] = np.eye(4)
-    return T
+    axes = np.stack([ge[labels], gu[labels], gw[labels]], axis=1)
+    return Candidates(reason, width, s1, s2, c1, c2, axes, origin, 2 * np.pi * np.arange(K) / K, support_z, time.perf_counter() - t0)

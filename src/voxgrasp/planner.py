@@ -262,7 +262,7 @@ def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(),
                 width=float(cand.width[p, k]),
                 contact1=cand.c1[p, k].copy(),
                 contact2=cand.c2[p, k].copy(),
-                hand2obj=cand.hand2obj[p, k].copy(),
+                hand2obj=cand.hand2obj(p, k),
                 p1=p,
                 xi=float(cand.xi[k]),
             )
