@@ -279,19 +279,20 @@ def _cell_lists(hand: HandConfig, v: float, K: int, H: int, sub: int = 8):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
 def _search_kernel(
     centres, normals, consistency, group_ptr, group_members, ge, gu, gw,
-    v, H, K, fp_ptr, fp_i, fp_j, fp_w, pm_ptr, pm_i, pm_j,
+    v, H, K, fp_ptr, fp_i, fp_j, fp_w, fp_lin, pm_ptr, pm_lin,
     L, W, max_open, T, Pd, Pw, clear, D_app,
     cd, cos_tol, min_area, min_consistency, z_floor, map_side,
     reason, width_out, s1_out, s2_out, c1_out, c2_out, origin_out,
 ):
     M = centres.shape[0]
     ncell = map_side * map_side
-    # empty columns have dmin = +inf and dmax = -inf, so min/max need no occupancy test
-    dmin = np.full(ncell, np.inf)
-    dmax = np.full(ncell, -np.inf)
+    # empty columns have dmin = +BIG and dmax = -BIG, so min/max need no occupancy test
+    BIG = 1e30
+    dmin = np.full(ncell, BIG)
+    dmax = np.full(ncell, -BIG)
     fflag = np.zeros(ncell, np.bool_)
     bflag = np.zeros(ncell, np.bool_)
     s_all = np.empty(M)
@@ -392,12 +393,12 @@ def _search_kernel(
                 if sure == (2 if half < K else 1):
                     continue
                 # rotation kk + K/2 has the same footprint: share its column statistics
-                d_front = np.inf
-                d_back = -np.inf
+                d_front = BIG
+                d_back = -BIG
                 early = 0
                 blocked_at = dp - cd - 1e-9
                 for f in range(fp_ptr[kk], fp_ptr[kk + 1]):
-                    c = (ip + fp_i[f]) * map_side + (jp + fp_j[f])
+                    c = c0 + fp_lin[f]
                     if dmin[c] < d_front:
                         d_front = dmin[c]
                         if d_front < blocked_at:
@@ -458,7 +459,7 @@ def _search_kernel(
                         n1all = 0.0
                         n2all = 0.0
                         for f in range(fp_ptr[kk], fp_ptr[kk + 1]):
-                            c = (ip + fp_i[f]) * map_side + (jp + fp_j[f])
+                            c = c0 + fp_lin[f]
                             wgt = fp_w[f]
                             if dmin[c] - dp <= d_front + cd:
                                 n1all += wgt
@@ -484,7 +485,7 @@ def _search_kernel(
                     lo_d = mid - Ph + dp
                     hi_d = mid + Ph + dp
                     for f in range(pm_ptr[k], pm_ptr[k + 1]):
-                        c = (ip + pm_i[f]) * map_side + (jp + pm_j[f])
+                        c = c0 + pm_lin[f]
                         if dmax[c] >= lo_d and dmin[c] <= hi_d:
                             hit = True
                             break
@@ -513,8 +514,8 @@ def _search_kernel(
         # empty the columns this group used
         for q in range(M):
             c = c_all[q]
-            dmin[c] = np.inf
-            dmax[c] = -np.inf
+            dmin[c] = BIG
+            dmax[c] = -BIG
             fflag[c] = False
             bflag[c] = False
 
@@ -543,8 +544,10 @@ def group_axes(normals: np.ndarray, bin_deg: float) -> tuple[np.ndarray, np.ndar
         bins = np.round(others / q).astype(np.int64)
     else:
         bins = np.arange(len(n))[:, None].repeat(2, axis=1)
-    key = np.column_stack([dom, np.sign(lead).astype(np.int64), bins])
-    _, first, labels = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    base = int(np.abs(bins).max()) * 2 + 1 if len(bins) else 1
+    face = dom * 2 + (lead > 0)
+    key = (face * base + (bins[:, 0] + base // 2)) * base + (bins[:, 1] + base // 2)
+    _, first, labels = np.unique(key, return_index=True, return_inverse=True)
     # renumber groups in order of first appearance (deterministic, independent of key order)
     rank = np.empty(len(first), np.int64)
     rank[np.argsort(first, kind="stable")] = np.arange(len(first))
@@ -598,7 +601,7 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
     _search_kernel(
         centres, normals, consistency, group_ptr, order.astype(np.int64),
         np.ascontiguousarray(ge), np.ascontiguousarray(gu), np.ascontiguousarray(gw),
-        float(v), int(H), int(K), fp_ptr, fp_i, fp_j, fp_w, pm_ptr, pm_i, pm_j,
+        float(v), int(H), int(K), fp_ptr, fp_i, fp_j, fp_w, fp_i * map_side + fp_j, pm_ptr, pm_i * map_side + pm_j,
         hand.pad_length, hand.pad_width, hand.max_opening, hand.finger_thickness, hand.palm_depth,
         hand.palm_width, hand.approach_clearance, hand.approach_distance,
         config.contact_depth * v, float(np.cos(np.deg2rad(config.normal_tolerance_deg))), config.min_contact_area,

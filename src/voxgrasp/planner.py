@@ -249,24 +249,24 @@ def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(),
     flat = F.ravel()
     finite = np.flatnonzero(np.isfinite(flat))
     order = finite[np.lexsort((finite, flat[finite]))][: max(0, int(top))]
-    grasps = []
-    for rank, idx in enumerate(order, start=1):
-        p, k = divmod(int(idx), K)
-        grasps.append(
-            Grasp(
-                rank=rank,
-                F=float(F[p, k]),
-                terms={name: float(t[p, k]) for name, t in terms.items()},
-                s1=float(cand.s1[p, k]),
-                s2=float(cand.s2[p, k]),
-                width=float(cand.width[p, k]),
-                contact1=cand.c1[p, k].copy(),
-                contact2=cand.c2[p, k].copy(),
-                hand2obj=cand.hand2obj(p, k),
-                p1=p,
-                xi=float(cand.xi[k]),
-            )
+    ps, ks = np.divmod(order, K)
+    poses = cand.hand2obj(ps, ks)
+    grasps = [
+        Grasp(
+            rank=rank,
+            F=float(F[p, k]),
+            terms={name: float(t[p, k]) for name, t in terms.items()},
+            s1=float(cand.s1[p, k]),
+            s2=float(cand.s2[p, k]),
+            width=float(cand.width[p, k]),
+            contact1=cand.c1[p, k].copy(),
+            contact2=cand.c2[p, k].copy(),
+            hand2obj=pose,
+            p1=int(p),
+            xi=float(cand.xi[k]),
         )
+        for rank, (p, k, pose) in enumerate(zip(ps, ks, poses), start=1)
+    ]
     timings["score"] = time.perf_counter() - t2
     timings["total"] = time.perf_counter() - t0
     counts = {}
