@@ -80,6 +80,35 @@ def bench_voxel_speed(repeat: int, quick: bool) -> str:
     return _table(["cloud (5 mm voxels, surface + solid)", "surface", "solid", "median ms", "target ms", "met"], rows)
 
 
+def bench_plan_objects(repeat: int) -> str:
+    """Table I/II: voxelize + search + F1 + F2 per object (the ``table`` experiment)."""
+    from .experiments import experiment_table
+
+    res = experiment_table(repeat=repeat)
+    body = res.markdown.split("\n", 2)[2]  # drop the experiment's own heading
+    worst = res.summary["max_time_ms"]
+    return body + f"\nSlowest object: {worst:.1f} ms (target ≤ 20 ms: {'met' if worst <= 20 else 'NOT met'}).\n"
+
+
+def bench_scaling(repeat: int, quick: bool) -> str:
+    """Planning time of the same shape (the paper's box, with shape error) scaled up: log-log slope."""
+    from .planner import plan
+
+    scales = (1.0, 1.5, 2.2, 3.2) if quick else (1.0, 1.5, 2.2, 3.2, 4.7, 6.9)
+    rows, xs, ys = [], [], []
+    for s in scales:
+        rng = np.random.default_rng(0)
+        cloud = apply_shape_error(box(int(8400 * s * s), size=(0.03 * s, 0.12 * s, 0.06 * s), rng=rng), rng=rng)
+        r = plan(cloud)
+        t = median_time(lambda: plan(cloud), max(1, repeat // 2))
+        rows.append([f"{s:g}", f"{len(cloud):,}", f"{r.model.n_surface:,}", f"{r.n_candidates:,}", f"{r.n_feasible:,}", f"{t * 1e3:.1f}"])
+        xs.append(r.model.n_surface)
+        ys.append(t)
+    slope = float(np.polyfit(np.log(xs), np.log(ys), 1)[0])
+    table = _table(["scale", "points", "surface voxels", "candidates", "feasible", "median ms"], rows)
+    return table + f"\n\nlog-log slope of time against surface voxels: **{slope:.2f}** (target ≤ 1.1: {'met' if slope <= 1.1 else 'NOT met'}).\n"
+
+
 def run_bench(*, repeat: int = 7, out: str | os.PathLike | None = None, quick: bool = False) -> str:
     """Run all benchmarks; return the markdown text and write it to ``out``."""
     threads = {k: os.environ.get(k, "unset") for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
@@ -98,6 +127,14 @@ def run_bench(*, repeat: int = 7, out: str | os.PathLike | None = None, quick: b
         "## Voxel model of the paper's objects, with the paper's shape error (seed 0)",
         "",
         bench_voxel_objects(repeat),
+        "",
+        "## Planning time per object (issue: Grasp search; Tables I–II)",
+        "",
+        bench_plan_objects(repeat),
+        "",
+        "## Time against model size (the paper's box scaled, shape error, 5 mm voxels, 10° steps)",
+        "",
+        bench_scaling(repeat, quick),
         "",
     ]
     text = "\n".join(head)
