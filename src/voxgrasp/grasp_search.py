@@ -298,6 +298,13 @@ def _search_kernel(
     s_all = np.empty(M)
     t_all = np.empty(M)
     d_all = np.empty(M)
+    n_all = np.empty(M)
+    X = np.ascontiguousarray(centres[:, 0])
+    Y = np.ascontiguousarray(centres[:, 1])
+    Z = np.ascontiguousarray(centres[:, 2])
+    NX = np.ascontiguousarray(normals[:, 0])
+    NY = np.ascontiguousarray(normals[:, 1])
+    NZ = np.ascontiguousarray(normals[:, 2])
     c_all = np.empty(M, np.int64)
     f_all = np.empty(M, np.int8)
     inv_v = 1.0 / v
@@ -309,33 +316,24 @@ def _search_kernel(
         ex, ey, ez = ge[g, 0], ge[g, 1], ge[g, 2]
         ux, uy, uz = gu[g, 0], gu[g, 1], gu[g, 2]
         wx, wy, wz = gw[g, 0], gw[g, 1], gw[g, 2]
-        # pass 1: every surface voxel into the columns of this closing axis
-        smin = 1e30
-        tmin = 1e30
+        # pass 1: every surface voxel into the columns of this closing axis (the projection
+        # loop has no branches and reads contiguous coordinate columns, so it vectorises)
         for q in range(M):
-            x, y, z = centres[q, 0], centres[q, 1], centres[q, 2]
-            s = (x * ux + y * uy + z * uz) * inv_v
-            t = (x * wx + y * wy + z * wz) * inv_v
-            s_all[q] = s
-            t_all[q] = t
-            d_all[q] = x * ex + y * ey + z * ez
-            if s < smin:
-                smin = s
-            if t < tmin:
-                tmin = t
-        i0 = np.floor(smin + 0.5) - H  # cell (i0, j0) is map cell (0, 0)
-        j0 = np.floor(tmin + 0.5) - H
+            s_all[q] = (X[q] * ux + Y[q] * uy + Z[q] * uz) * inv_v
+            t_all[q] = (X[q] * wx + Y[q] * wy + Z[q] * wz) * inv_v
+            d_all[q] = X[q] * ex + Y[q] * ey + Z[q] * ez
+            n_all[q] = -(NX[q] * ex + NY[q] * ey + NZ[q] * ez)
+        i0 = np.floor(s_all.min() + 0.5) - H  # cell (i0, j0) is map cell (0, 0)
+        j0 = np.floor(t_all.min() + 0.5) - H
         for q in range(M):
-            i = int(np.floor(s_all[q] + 0.5) - i0)
-            j = int(np.floor(t_all[q] + 0.5) - j0)
-            c = i * map_side + j
+            c = int(np.floor(s_all[q] + 0.5) - i0) * map_side + int(np.floor(t_all[q] + 0.5) - j0)
             d = d_all[q]
             c_all[q] = c
             if d < dmin[c]:
                 dmin[c] = d
             if d > dmax[c]:
                 dmax[c] = d
-            cosn = -(normals[q, 0] * ex + normals[q, 1] * ey + normals[q, 2] * ez)
+            cosn = n_all[q]
             f_all[q] = 1 if cosn >= cos_tol else (2 if cosn <= -cos_tol else 0)
         # pass 2: which columns have a facing voxel at their near / far end
         for q in range(M):
