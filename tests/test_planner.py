@@ -70,3 +70,14 @@ def test_heavier_balance_weight_moves_the_hollow_box_grasp_to_the_centre():
     cfg = PlanConfig(objective=ObjectiveConfig(w2=10.0))
     r = plan(make_object("hollow_box", seed=0), cfg, top=1)
     assert abs(r.grasps[0].hand2obj[1, 3]) < 0.006
+
+
+def test_top_grasps_are_distinct(box_plan):
+    g = box_plan.grasps
+    for i, a in enumerate(g):
+        for b in g[:i]:
+            same_place = np.linalg.norm(a.hand2obj[:3, 3] - b.hand2obj[:3, 3]) <= box_plan.model.voxel_size
+            same_axes = a.approach @ b.approach > np.cos(np.deg2rad(15)) and abs(a.closing @ b.closing) > np.cos(np.deg2rad(15))
+            assert not (same_place and same_axes)
+    every = plan(box_plan.model, top=5, distinct=False)
+    assert every.grasps[0].F == g[0].F and len(every.grasps) == 5

@@ -218,7 +218,36 @@ def score_candidates(model: VoxelModel, cand: Candidates, config: PlanConfig) ->
     return F, terms, reason
 
 
-def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(), *, top: int = 10) -> PlanResult:
+def _distinct(cand: Candidates, ranked: np.ndarray, K: int, top: int, voxel: float, *, max_angle_deg: float = 15.0) -> np.ndarray:
+    """The first ``top`` of ``ranked`` that are not repeats of a better one.
+
+    A repeat has its grasp centre within one voxel of a better grasp's, and its
+    approach and closing axes within ``max_angle_deg`` of that grasp's — the
+    closing axis up to sign, since the same grasp is found from either finger.
+    """
+    chosen: list[int] = []
+    cos_max = np.cos(np.deg2rad(max_angle_deg))
+    kept_T: list[np.ndarray] = []
+    for start in range(0, len(ranked), 256):
+        block = ranked[start : start + 256]
+        ps, ks = np.divmod(block, K)
+        Ts = cand.hand2obj(ps, ks)
+        for idx, T in zip(block, Ts):
+            if len(chosen) >= top:
+                return np.array(chosen, dtype=np.int64)
+            repeat = any(
+                np.linalg.norm(T[:3, 3] - U[:3, 3]) <= voxel + 1e-12
+                and T[:3, 0] @ U[:3, 0] >= cos_max
+                and abs(T[:3, 1] @ U[:3, 1]) >= cos_max
+                for U in kept_T
+            )
+            if not repeat:
+                chosen.append(int(idx))
+                kept_T.append(T)
+    return np.array(chosen, dtype=np.int64)
+
+
+def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(), *, top: int = 10, distinct: bool = True) -> PlanResult:
     """Plan jaw-gripper grasps for an object.
 
     Parameters
@@ -228,6 +257,10 @@ def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(),
     config : PlanConfig
     top : int
         How many of the best grasps to return.
+    distinct : bool
+        Leave out grasps that repeat a better one (centre within one voxel, axes
+        within 15°, the closing axis up to sign: the same grasp found from the
+        other finger's voxel).
 
     Returns
     -------
@@ -248,7 +281,8 @@ def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(),
     M, K = F.shape
     flat = F.ravel()
     finite = np.flatnonzero(np.isfinite(flat))
-    order = finite[np.lexsort((finite, flat[finite]))][: max(0, int(top))]
+    ranked = finite[np.lexsort((finite, flat[finite]))]
+    order = _distinct(cand, ranked, K, int(top), model.voxel_size) if distinct else ranked[: max(0, int(top))]
     ps, ks = np.divmod(order, K)
     poses = cand.hand2obj(ps, ks)
     grasps = [
