@@ -4,21 +4,44 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= demo-out
+# the three.js bundle inlined into the HTML viewer, built from the npm registry (viewer/package-lock.json)
+VIEWER_JS := src/voxgrasp/data/three-bundle.js
+BROWSER   := $(VENV)/.browser
 
-.PHONY: demo test bench venv clean
+.PHONY: demo test bench venv viewer browser clean
 
 venv: $(STAMP)
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml $(VIEWER_JS)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[all]'
 	touch $(STAMP)
 
+viewer: $(VIEWER_JS)
+
+$(VIEWER_JS): viewer/package.json viewer/package-lock.json viewer/entry.js
+	cd viewer && npm ci --no-audit --no-fund --loglevel=error
+	viewer/node_modules/.bin/esbuild viewer/entry.js --bundle --minify --format=iife --global-name=THREE \
+	  --log-level=warning --outfile=$@
+
+# Debian's chromium and chromedriver for the real-browser test of the viewer (skipped where they cannot be had)
+browser: $(BROWSER)
+
+$(BROWSER): | $(STAMP)
+	@if command -v chromium >/dev/null 2>&1 && command -v chromedriver >/dev/null 2>&1; then \
+	  echo "chromium and chromedriver present"; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	  echo "installing Debian chromium and chromium-driver for the browser test"; \
+	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver) >/dev/null 2>&1 \
+	    || echo "could not install chromium: the browser test will be skipped"; \
+	else echo "no chromium and no apt-get as root: the browser test will be skipped"; fi
+	@touch $@
+
 demo: $(STAMP)
 	$(BIN)/voxgrasp demo --out $(OUT)
 
-test: $(STAMP)
+test: $(STAMP) $(BROWSER)
 	@$(BIN)/python -m pytest -q; rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "make test: pytest ran no tests" >&2; exit 1; fi; exit $$rc
 
@@ -26,4 +49,4 @@ bench: $(STAMP)
 	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 $(BIN)/voxgrasp bench --out docs/bench.md
 
 clean:
-	rm -rf $(VENV) $(OUT) build src/*.egg-info .pytest_cache
+	rm -rf $(VENV) $(OUT) build src/*.egg-info .pytest_cache viewer/node_modules $(VIEWER_JS)

@@ -140,3 +140,14 @@ def test_failed_write_leaves_no_file(tmp_path, cloud, monkeypatch):
     with pytest.raises(RuntimeError):
         write_oriented_points(path, cloud)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_written_files_have_ordinary_permissions(tmp_path, cloud):
+    import os
+    import stat
+
+    path = tmp_path / "c.ply"
+    write_oriented_points(path, cloud)
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask

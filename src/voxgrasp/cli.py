@@ -148,7 +148,7 @@ def _load_source(args):
     return cloud, note
 
 
-def _write_plan_outputs(result, args) -> list[str]:
+def _write_plan_outputs(result, args, cloud, title: str) -> list[str]:
     from .figures import plot_grasps
     from .formats import atomic_write
 
@@ -160,6 +160,11 @@ def _write_plan_outputs(result, args) -> list[str]:
     if args.png:
         plot_grasps(result, args.png)
         written.append(str(args.png))
+    if getattr(args, "html", None):
+        from .viewer import write_viewer
+
+        write_viewer(result, args.html, cloud=cloud, title=title)
+        written.append(str(args.html))
     return written
 
 
@@ -173,7 +178,7 @@ def cmd_plan(args) -> int:
         if args.json:
             print(json.dumps(result.to_dict(), indent=2))
         raise VoxgraspError(result.why_none())
-    written = _write_plan_outputs(result, args)
+    written = _write_plan_outputs(result, args, cloud, source)
     t = result.timings
     human = "\n".join([
         f"{source}: {len(cloud):,} oriented points -> {result.model.n_surface} surface / {result.model.n_solid} solid voxels "
@@ -252,15 +257,18 @@ def cmd_demo(args) -> int:
     if not result.grasps:  # pragma: no cover - the built-in box always has grasps
         raise VoxgraspError(result.why_none())
     t1 = time.perf_counter()
-    files = [out / "grasps.png", out / "voxel_model.png", out / "grasps.json", out / "voxel_model.npz"]
+    files = [out / "grasps.png", out / "voxel_model.png", out / "view.html", out / "grasps.json", out / "voxel_model.npz"]
     plot_grasps(result, files[0], title="")
     plot_voxel_model(result.model, files[1], cloud=cloud, title="the paper's box (120 x 30 x 60 mm) with the paper's shape error")
+    from .viewer import write_viewer
+
+    write_viewer(result, files[2], cloud=cloud, title="the paper's box with shape error")
     t_fig = time.perf_counter() - t1
     data = result.to_dict()
     data["demo"] = {"object": "box", "shape_error": "paper (2.5 sigma = 5 mm, 10 deg, truncated)", "seed": args.seed, "figures_s": round(t_fig, 3)}
-    with atomic_write(files[2], "w") as fh:
+    with atomic_write(files[3], "w") as fh:
         json.dump(data, fh, indent=2)
-    save_voxel_model(files[3], result.model)
+    save_voxel_model(files[4], result.model)
     t = result.timings
     human = "\n".join([
         f"the paper's box with shape error: {len(cloud):,} oriented points -> {result.model.n_surface} surface / "
@@ -316,6 +324,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--top", type=int, default=10, help="how many grasps to report")
     s.add_argument("--out", help="write the grasps as JSON")
     s.add_argument("--png", help="write a picture of the voxel model and the best hand pose")
+    s.add_argument("--html", help="write a self-contained interactive 3-D viewer (one HTML file)")
     s.add_argument("--json", action="store_true", help="machine-readable output on stdout")
     s.set_defaults(func=cmd_plan)
 

@@ -1,0 +1,98 @@
+import io
+import re
+import shutil
+import time
+
+import numpy as np
+import pytest
+
+from voxgrasp.objects import make_object
+from voxgrasp.planner import plan
+from voxgrasp.shape_error import PAPER_SHAPE_ERROR
+from voxgrasp.viewer import viewer_html, write_viewer
+
+
+@pytest.fixture(scope="module")
+def box_page(tmp_path_factory):
+    cloud = make_object("box", seed=0, shape_error=PAPER_SHAPE_ERROR)
+    result = plan(cloud, top=10)
+    path = tmp_path_factory.mktemp("view") / "view.html"
+    write_viewer(result, path, cloud=cloud, title="box <test>")
+    return path, result
+
+
+def test_page_is_self_contained_and_small(box_page):
+    path, _ = box_page
+    html = path.read_text()
+    assert path.stat().st_size <= 5 * 1024 * 1024
+    # every script is inline: no external scripts, styles, images or fonts to fetch
+    assert not re.search(r"<script[^>]*\bsrc=", html)
+    assert not re.search(r"<link[^>]*\bhref=", html)
+    assert "box &lt;test&gt;" in html and "<test>" not in html
+    assert html.count("<script") == 2
+
+
+def test_page_holds_the_plan(box_page):
+    path, result = box_page
+    html = path.read_text()
+    assert f'"rank":10' in html and f'"surface":{result.model.n_surface}' in html
+
+
+def _browser():
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    driver = shutil.which("chromedriver")
+    if not (chromium and driver):
+        pytest.skip("Debian chromium and chromium-driver are not installed (make test installs them where apt-get runs as root)")
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = chromium
+    for flag in ("--headless=new", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run",
+                 "--window-size=1280,800",
+                 # no network at all: the page must not need it
+                 "--proxy-server=http://127.0.0.1:9", "--proxy-bypass-list=<-loopback>"):
+        opts.add_argument(flag)
+    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    return webdriver.Chrome(service=Service(executable_path=driver), options=opts)
+
+
+def _non_background(png: bytes) -> float:
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(io.BytesIO(png), format="png")[..., :3]
+    bg = np.array([0xF4, 0xF5, 0xF7]) / 255
+    return float((np.abs(img - bg).max(axis=2) > 0.04).mean())
+
+
+def test_viewer_in_a_real_browser(box_page):
+    from selenium.webdriver.common.by import By
+
+    path, _ = box_page
+    drv = _browser()
+    try:
+        drv.get(path.as_uri())
+        for _ in range(100):
+            if drv.execute_script("return document.body.dataset.ready") in ("1", "error"):
+                break
+            time.sleep(0.1)
+        assert drv.execute_script("return document.body.dataset.ready") == "1", drv.find_element(By.ID, "error").text
+        errors = [e for e in drv.get_log("browser") if e["level"] == "SEVERE"]
+        assert errors == []
+        canvas = drv.find_element(By.CSS_SELECTOR, "#view canvas")
+        before = canvas.screenshot_as_png
+        assert _non_background(before) > 0.05  # a drawn object, not an empty canvas
+        assert drv.execute_script("return document.body.dataset.selected") == "1"
+        rows = drv.find_elements(By.CSS_SELECTOR, "#grasps tbody tr")
+        assert len(rows) == 10
+        rows[6].click()
+        assert drv.execute_script("return document.body.dataset.selected") == "7"
+        assert "selected" in rows[6].get_attribute("class") and "selected" not in rows[0].get_attribute("class")
+        after = canvas.screenshot_as_png
+        assert after != before  # the highlighted hand moved
+        drv.find_element(By.ID, "layer-voxels").click()
+        assert drv.execute_script("return document.body.dataset.selected") == "7"
+        assert [e for e in drv.get_log("browser") if e["level"] == "SEVERE"] == []
+    finally:
+        drv.quit()
