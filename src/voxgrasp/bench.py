@@ -17,6 +17,7 @@ import numpy as np
 
 from . import __version__
 from .objects import OBJECTS, box, make_object
+from .progress import track
 from .shape_error import PAPER_SHAPE_ERROR, apply_shape_error
 from .voxel_model import VoxelConfig, build_voxel_model
 
@@ -40,10 +41,10 @@ def _table(header: list[str], rows: list[list]) -> str:
     return "\n".join(out)
 
 
-def bench_voxel_objects(repeat: int) -> str:
+def bench_voxel_objects(repeat: int, progress: bool = False) -> str:
     """Table: each paper object, with the paper's shape error, at 5 and 10 mm."""
     rows = []
-    for name, obj in OBJECTS.items():
+    for name, obj in track(list(OBJECTS.items()), "voxel model per object", enabled=progress):
         cloud = make_object(name, seed=0, shape_error=PAPER_SHAPE_ERROR)
         row = [name, f"{len(cloud):,}", obj.paper_points or "–"]
         for v in (0.005, 0.010):
@@ -80,23 +81,23 @@ def bench_voxel_speed(repeat: int, quick: bool) -> str:
     return _table(["cloud (5 mm voxels, surface + solid)", "surface", "solid", "median ms", "target ms", "met"], rows)
 
 
-def bench_plan_objects(repeat: int) -> str:
+def bench_plan_objects(repeat: int, progress: bool = False) -> str:
     """Table I/II: voxelize + search + F1 + F2 per object (the ``table`` experiment)."""
     from .experiments import experiment_table
 
-    res = experiment_table(repeat=repeat)
+    res = experiment_table(repeat=repeat, progress=progress)
     body = res.markdown.split("\n", 2)[2]  # drop the experiment's own heading
     worst = res.summary["max_time_ms"]
     return body + f"\nSlowest object: {worst:.1f} ms (target ≤ 20 ms: {'met' if worst <= 20 else 'NOT met'}).\n"
 
 
-def bench_scaling(repeat: int, quick: bool) -> str:
+def bench_scaling(repeat: int, quick: bool, progress: bool = False) -> str:
     """Planning time of the same shape (the paper's box, with shape error) scaled up: log-log slope."""
     from .planner import plan
 
     scales = (1.0, 1.5, 2.2, 3.2) if quick else (1.0, 1.5, 2.2, 3.2, 4.7, 6.9)
     rows, xs, ys = [], [], []
-    for s in scales:
+    for s in track(scales, "time against model size", enabled=progress):
         rng = np.random.default_rng(0)
         cloud = apply_shape_error(box(int(8400 * s * s), size=(0.03 * s, 0.12 * s, 0.06 * s), rng=rng), rng=rng)
         r = plan(cloud)
@@ -109,7 +110,7 @@ def bench_scaling(repeat: int, quick: bool) -> str:
     return table + f"\n\nlog-log slope of time against surface voxels: **{slope:.2f}** (target ≤ 1.1: {'met' if slope <= 1.1 else 'NOT met'}).\n"
 
 
-def run_bench(*, repeat: int = 7, out: str | os.PathLike | None = None, quick: bool = False) -> str:
+def run_bench(*, repeat: int = 7, out: str | os.PathLike | None = None, quick: bool = False, progress: bool = False) -> str:
     """Run all benchmarks; return the markdown text and write it to ``out``."""
     threads = {k: os.environ.get(k, "unset") for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
     head = [
@@ -126,15 +127,15 @@ def run_bench(*, repeat: int = 7, out: str | os.PathLike | None = None, quick: b
         "",
         "## Voxel model of the paper's objects, with the paper's shape error (seed 0)",
         "",
-        bench_voxel_objects(repeat),
+        bench_voxel_objects(repeat, progress),
         "",
         "## Planning time per object (issue: Grasp search; Tables I–II)",
         "",
-        bench_plan_objects(repeat),
+        bench_plan_objects(repeat, progress),
         "",
         "## Time against model size (the paper's box scaled, shape error, 5 mm voxels, 10° steps)",
         "",
-        bench_scaling(repeat, quick),
+        bench_scaling(repeat, quick, progress),
         "",
     ]
     text = "\n".join(head)

@@ -198,8 +198,11 @@ def cmd_experiment(args) -> int:
     names = list(EXPERIMENTS) if args.name == "all" else [args.name]
     if args.name != "all" and args.name not in EXPERIMENTS:
         raise VoxgraspError(f"unknown experiment {args.name!r}; experiments: {', '.join(EXPERIMENTS)}, all")
+    from .progress import wants_progress
+
+    show = wants_progress(quiet=args.quiet)
     for name in names:
-        res = run_experiment(name)
+        res = run_experiment(name, progress=show)
         paths = res.write(args.out)
         print(res.markdown)
         print(f"wrote {', '.join(str(p) for p in paths)}\n")
@@ -284,7 +287,9 @@ def cmd_demo(args) -> int:
 def cmd_bench(args) -> int:
     from .bench import run_bench
 
-    text = run_bench(repeat=args.repeat, out=args.out, quick=args.quick)
+    from .progress import wants_progress
+
+    text = run_bench(repeat=args.repeat, out=args.out, quick=args.quick, progress=wants_progress(quiet=args.quiet))
     print(text)
     return 0
 

@@ -30,6 +30,7 @@ import numpy as np
 
 from .objects import OBJECTS, make_object
 from .planner import PlanConfig, plan
+from .progress import track
 from .shape_error import PAPER_SHAPE_ERROR
 
 __all__ = ["ExperimentResult", "top_grasp_curve", "EXPERIMENTS", "run_experiment"]
@@ -106,18 +107,18 @@ def top_grasp_curve(result, *, max_tilt_deg: float = 10.0) -> tuple[np.ndarray, 
     return np.array(ys), np.array(Fs), np.array(F1s), np.array(F2s)
 
 
-def _curves(obj: str, seeds, config: PlanConfig):
+def _curves(obj: str, seeds, config: PlanConfig, progress: bool):
     rows, argmins = [], {"exact": [], "shape_error": []}
-    for label, se in (("exact", None), ("shape_error", PAPER_SHAPE_ERROR)):
-        for seed in (seeds if se is not None else seeds[:1]):
-            r = plan(make_object(obj, seed=seed, shape_error=se), config, top=1)
-            y, F, F1, F2 = top_grasp_curve(r)
-            if len(y) == 0:
-                argmins[label].append(float("nan"))
-                continue
-            argmins[label].append(float(y[np.argmin(F)]))
-            for yi, Fi, F1i, F2i in zip(y, F, F1, F2):
-                rows.append({"object": obj, "error": label, "seed": seed, "y_mm": round(yi * 1000, 3), "F": round(Fi, 6), "F1": round(F1i, 6), "F2": round(F2i, 6)})
+    runs = [("exact", None, seeds[0])] + [("shape_error", PAPER_SHAPE_ERROR, s) for s in seeds]
+    for label, se, seed in track(runs, f"{obj}: top grasps", enabled=progress):
+        r = plan(make_object(obj, seed=seed, shape_error=se), config, top=1)
+        y, F, F1, F2 = top_grasp_curve(r)
+        if len(y) == 0:
+            argmins[label].append(float("nan"))
+            continue
+        argmins[label].append(float(y[np.argmin(F)]))
+        for yi, Fi, F1i, F2i in zip(y, F, F1, F2):
+            rows.append({"object": obj, "error": label, "seed": seed, "y_mm": round(yi * 1000, 3), "F": round(Fi, 6), "F1": round(F1i, 6), "F2": round(F2i, 6)})
     return rows, argmins
 
 
@@ -133,36 +134,36 @@ def _curve_markdown(title: str, rows: list, argmins: dict, expectation: str) -> 
     return "\n".join(lines) + "\n"
 
 
-def experiment_fig7(seeds=(0, 1, 2, 3, 4), config: PlanConfig = PlanConfig()) -> ExperimentResult:
+def experiment_fig7(seeds=(0, 1, 2, 3, 4), config: PlanConfig = PlanConfig(), *, progress: bool = False) -> ExperimentResult:
     """Fig. 7: box from the top, F against y; the minimum is at the centre."""
-    rows, argmins = _curves("box", list(seeds), config)
+    rows, argmins = _curves("box", list(seeds), config, progress)
     md = _curve_markdown("Fig. 7 — box, top grasps, F against y", rows, argmins,
                          "The paper: the most stable top grasp is at the centre of the box (y = 0), with and without shape error.")
     return ExperimentResult("fig7", md, rows, {"argmin_y_m": argmins})
 
 
-def experiment_fig8(seeds=(0, 1, 2, 3, 4), config: PlanConfig = PlanConfig()) -> ExperimentResult:
+def experiment_fig8(seeds=(0, 1, 2, 3, 4), config: PlanConfig = PlanConfig(), *, progress: bool = False) -> ExperimentResult:
     """Fig. 8: hollow box from the top; the minimum lies beside the 20 mm hollow, not over it."""
-    rows, argmins = _curves("hollow_box", list(seeds), config)
+    rows, argmins = _curves("hollow_box", list(seeds), config, progress)
     md = _curve_markdown("Fig. 8 — box with a central hollow, top grasps, F against y", rows, argmins,
                          "The paper: the most stable top grasp lies beside the hollow (|y| > 10 mm), not over it, with and without shape error.")
     return ExperimentResult("fig8", md, rows, {"argmin_y_m": argmins})
 
 
-def experiment_fig5(seed: int = 0, config: PlanConfig = PlanConfig()) -> ExperimentResult:
+def experiment_fig5(seed: int = 0, config: PlanConfig = PlanConfig(), *, progress: bool = False) -> ExperimentResult:
     """Fig. 5 (and 9): the best grasp of every test object, with and without shape error."""
     rows = []
-    for name in OBJECTS:
-        for label, se in (("exact", None), ("shape_error", PAPER_SHAPE_ERROR)):
-            r = plan(make_object(name, seed=seed, shape_error=se), config, top=1)
-            g = r.grasps[0] if r.grasps else None
-            rows.append({
-                "object": name, "error": label, "feasible_candidates": r.n_feasible,
-                "F": round(g.F, 4) if g else None, "F1": round(g.terms["F1"], 4) if g else None, "F2": round(g.terms["F2"], 4) if g else None,
-                "width_mm": round(g.width * 1000, 1) if g else None,
-                "centre_mm": " ".join(f"{x * 1000:.1f}" for x in g.hand2obj[:3, 3]) if g else "",
-                "approach": " ".join(f"{x:.2f}" for x in g.approach) if g else "",
-            })
+    runs = [(name, label, se) for name in OBJECTS for label, se in (("exact", None), ("shape_error", PAPER_SHAPE_ERROR))]
+    for name, label, se in track(runs, "best grasp per object", enabled=progress):
+        r = plan(make_object(name, seed=seed, shape_error=se), config, top=1)
+        g = r.grasps[0] if r.grasps else None
+        rows.append({
+            "object": name, "error": label, "feasible_candidates": r.n_feasible,
+            "F": round(g.F, 4) if g else None, "F1": round(g.terms["F1"], 4) if g else None, "F2": round(g.terms["F2"], 4) if g else None,
+            "width_mm": round(g.width * 1000, 1) if g else None,
+            "centre_mm": " ".join(f"{x * 1000:.1f}" for x in g.hand2obj[:3, 3]) if g else "",
+            "approach": " ".join(f"{x:.2f}" for x in g.approach) if g else "",
+        })
     lines = ["# Fig. 5 — best grasp per object", "", f"Hand: {config.hand.pad_length * 1000:g} × {config.hand.pad_width * 1000:g} mm pads, "
              f"{config.hand.max_opening * 1000:g} mm opening; seed {seed}.", "",
              "| object | error | feasible | F | F1 | F2 | width [mm] | centre [mm] | approach |", "|---|---|---:|---:|---:|---:|---:|---|---|"]
@@ -172,10 +173,10 @@ def experiment_fig5(seed: int = 0, config: PlanConfig = PlanConfig()) -> Experim
     return ExperimentResult("fig5", "\n".join(lines) + "\n", rows, {"all_feasible_within_opening": ok})
 
 
-def experiment_table(repeat: int = 5, config: PlanConfig = PlanConfig()) -> ExperimentResult:
+def experiment_table(repeat: int = 5, config: PlanConfig = PlanConfig(), *, progress: bool = False) -> ExperimentResult:
     """Tables I–II: points, voxels and planning time (voxelize + search + F1 + F2) per object."""
     rows = []
-    for name, obj in OBJECTS.items():
+    for name, obj in track(list(OBJECTS.items()), "planning time per object", enabled=progress):
         cloud = make_object(name, seed=0, shape_error=PAPER_SHAPE_ERROR)
         plan(cloud, config)  # warm-up (compilation)
         ts = []
@@ -200,10 +201,10 @@ def experiment_table(repeat: int = 5, config: PlanConfig = PlanConfig()) -> Expe
 EXPERIMENTS = {"fig7": experiment_fig7, "fig8": experiment_fig8, "fig5": experiment_fig5, "table": experiment_table}
 
 
-def run_experiment(name: str) -> ExperimentResult:
-    """Run one experiment by name."""
+def run_experiment(name: str, *, progress: bool = False) -> ExperimentResult:
+    """Run one experiment by name (``progress``: draw a bar on a terminal)."""
     from .errors import VoxgraspError
 
     if name not in EXPERIMENTS:
         raise VoxgraspError(f"unknown experiment {name!r}; experiments: {', '.join(EXPERIMENTS)}, all")
-    return EXPERIMENTS[name]()
+    return EXPERIMENTS[name](progress=progress)
