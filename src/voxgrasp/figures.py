@@ -181,7 +181,7 @@ def plot_grasps(
     title: str = "",
     size_px: tuple[int, int] = (1000, 800),
     elev: float = 22.0,
-    azim: float = -55.0,
+    azim: float | None = None,
 ) -> None:
     """The voxel model with the best grasp's hand drawn solid, and the next candidates coloured by F.
 
@@ -195,7 +195,9 @@ def plot_grasps(
     title : str
     size_px : (int, int)
     elev, azim : float
-        View direction, degrees (matplotlib convention).
+        View direction, degrees (matplotlib convention).  By default the view
+        looks across the best grasp, along its third axis turned by 30°, so both
+        fingers and the palm are in sight.
     """
     from matplotlib import cm, colors
     from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
@@ -236,6 +238,13 @@ def plot_grasps(
         ax.set_title(title or f"best grasp: F = {g.F:.3f}  (F1 {g.terms['F1']:.3f}, F2 {g.terms['F2']:.3f}), width {g.width * mm:.1f} mm")
     else:
         ax.set_title(title or "no feasible grasp")
+    if azim is None:
+        azim = -55.0
+        if result.grasps:
+            T = result.grasps[0].hand2obj
+            d = T[:3, 2] if abs(T[2, 2]) < 0.9 else -T[:3, 0]
+            if np.hypot(d[0], d[1]) > 1e-6:
+                azim = float(np.degrees(np.arctan2(d[1], d[0]))) + 30.0
     _equal_axes(ax, lo, hi)
     ax.view_init(elev=elev, azim=azim)
     fig.tight_layout()
