@@ -219,6 +219,78 @@ def cmd_experiment(args) -> int:
     return 0
 
 
+def _eval_objects(spec: list[str], limit: int | None, progress: bool):
+    from .objects import OBJECTS, paper_mesh
+    from .ycb import graspable_names, load_ycb, place_mesh, ycb_names
+
+    names: list = []
+    for token in spec:
+        if token == "ycb":
+            names += list(graspable_names())
+        elif token == "paper":
+            names += ["box", "sphere", "ellipsoid", "cylinders", "bottle"]
+        else:
+            names.append(token)
+    if limit:
+        names = names[:limit]
+    placed = []
+    ycb = set(ycb_names())
+    from .progress import track
+
+    for token in track(names, "loading objects (convex decomposition, cached)", enabled=progress):
+        if token in ycb:
+            placed.append(load_ycb(token))
+        elif token in OBJECTS:
+            v, f = paper_mesh(token)
+            placed.append(place_mesh(token, v, f))
+        elif Path(token).exists():
+            import trimesh
+
+            try:
+                m = trimesh.load(token, force="mesh")
+            except Exception as exc:
+                raise VoxgraspError(f"{token}: cannot read mesh ({type(exc).__name__})") from None
+            if not len(getattr(m, "faces", [])):
+                raise VoxgraspError(f"{token}: holds no triangles")
+            placed.append(place_mesh(Path(token).stem, np.asarray(m.vertices), np.asarray(m.faces)))
+        else:
+            raise VoxgraspError(f"unknown object {token!r}: not a YCB name (`voxgrasp evaluate --list`), a built-in object or a mesh file")
+    return placed
+
+
+def cmd_evaluate(args) -> int:
+    from dataclasses import replace
+
+    from .evaluate import EvalConfig, evaluate, report_markdown, write_report
+    from .progress import wants_progress
+    from .ycb import graspable_names, ycb_names
+
+    if args.list:
+        ok = set(graspable_names())
+        for n in ycb_names():
+            print(f"{n:<28} {'graspable' if n in ok else 'no side under 80 mm'}")
+        return 0
+    show = wants_progress(quiet=args.quiet, json_output=args.json)
+    objects = _eval_objects(args.objects or ["ycb"], args.limit, show)
+    if not objects:
+        raise VoxgraspError("no objects to evaluate")
+    plan_cfg = _plan_config(args)
+    reports = {}
+    for noise in (["paper", "none"] if args.noise == "both" else [args.noise]):
+        cfg = EvalConfig(top_k=args.top, noise=noise, seed=args.seed, plan=plan_cfg)
+        rep = evaluate(objects, cfg, progress=show)
+        reports[noise] = rep
+        if args.out:
+            paths = write_report(rep, args.out, f"evaluate-{noise}")
+            if not args.json:
+                print(f"wrote {', '.join(str(p) for p in paths)}")
+        if not args.json:
+            print(report_markdown(rep))
+    if args.json:
+        print(json.dumps(reports, indent=2))
+    return 0
+
+
 def cmd_objects(args) -> int:
     from .objects import OBJECTS
 
@@ -337,6 +409,19 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("name", help="fig7 | fig8 | fig5 | table | all")
     s.add_argument("--out", default="experiments", help="folder for the markdown, CSV and PNG results")
     s.set_defaults(func=cmd_experiment)
+
+    s = sub.add_parser("evaluate", help="plan and judge grasps in MuJoCo (close, lift, shake), beside baselines")
+    s.add_argument("objects", nargs="*", help="ycb (all graspable YCB objects, default), paper, YCB names, built-in names or mesh files")
+    s.add_argument("--noise", default="paper", choices=["paper", "none", "both"], help="shape error of the observed cloud")
+    s.add_argument("--top", type=int, default=5, help="grasps simulated per planner (top-K)")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--limit", type=int, help="only the first N objects")
+    s.add_argument("--hand", help="hand TOML file or preset (paper, katana)")
+    s.add_argument("--config", help="TOML configuration file")
+    s.add_argument("--out", help="folder for evaluate-NOISE.json and .md")
+    s.add_argument("--list", action="store_true", help="list the YCB objects and whether they fit the hand")
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=cmd_evaluate, voxel=None, min_points=None, close_gaps=None, step=None)
 
     s = sub.add_parser("objects", help="list the built-in test objects")
     s.add_argument("--json", action="store_true")

@@ -5,13 +5,14 @@ a decomposition into convex parts.  :func:`convex_parts` uses CoACD
 (PyPI ``coacd``), computed once per mesh and cached by the mesh's content
 hash (``$VOXGRASP_CACHE`` or ``~/.cache/voxgrasp/convex``).  A mesh that is
 already nearly convex (its volume at least 97 % of its hull's) is its own
-hull and skips CoACD.  CoACD runs in a child process, so a crash inside it
+hull and skips CoACD.  CoACD runs in a forked child process, so a crash inside it
 becomes a clear error rather than the end of the program.
 """
 
 from __future__ import annotations
 
 import hashlib
+import logging
 import multiprocessing as mp
 import os
 from dataclasses import dataclass
@@ -20,6 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from .errors import VoxgraspError
+
+log = logging.getLogger("voxgrasp")
 
 __all__ = ["ConvexParts", "convex_parts", "cache_dir"]
 
@@ -125,6 +128,8 @@ def convex_parts(vertices: np.ndarray, faces: np.ndarray, *, cache: Path | None 
         raise VoxgraspError("the mesh encloses no volume (flat or degenerate): nothing to grasp")
     if mesh.is_watertight and mesh.volume >= 0.97 * hull_volume:
         return ConvexParts((hv,), (hf,), "hull")
+    if not mesh.is_watertight:
+        log.warning("the mesh is not watertight: CoACD remeshes it before decomposing (its volume is approximate)")
     key = hashlib.sha256(vertices.tobytes() + faces.tobytes() + repr(sorted(COACD_SETTINGS.items())).encode()).hexdigest()[:32]
     folder = cache or cache_dir()
     path = folder / f"{key}.npz"
@@ -132,14 +137,17 @@ def convex_parts(vertices: np.ndarray, faces: np.ndarray, *, cache: Path | None 
         with np.load(path) as z:
             n = int(z["n"])
             return ConvexParts(tuple(z[f"v{i}"] for i in range(n)), tuple(z[f"f{i}"] for i in range(n)), "cache")
-    ctx = mp.get_context("spawn")
+    # a forked child: a crash in CoACD's C++ code ends the child, not this process
+    ctx = mp.get_context("fork")
     queue = ctx.Queue()
-    proc = ctx.Process(target=_coacd_worker, args=(mesh.vertices, mesh.faces, COACD_SETTINGS, queue), daemon=True)
-    proc.start()
+    proc = ctx.Process(target=_coacd_worker, args=(np.asarray(mesh.vertices), np.asarray(mesh.faces), COACD_SETTINGS, queue), daemon=True)
     try:
+        proc.start()
         parts = queue.get(timeout=timeout)
     except Exception:
-        proc.kill()
+        if proc.is_alive():
+            proc.kill()
+        proc.join(5)
         raise VoxgraspError(f"convex decomposition (CoACD) failed or took over {timeout:g} s (exit code {proc.exitcode})") from None
     proc.join(5)
     if not parts:

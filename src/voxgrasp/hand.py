@@ -68,7 +68,7 @@ class HandConfig:
     max_opening: float = 0.080
     finger_thickness: float = 0.008
     palm_depth: float = 0.030
-    palm_width: float = 0.050
+    palm_width: float = 0.030
     approach_clearance: float = 0.005
     approach_distance: float = 0.030
 

@@ -41,7 +41,7 @@ from .errors import VoxgraspError
 from .oriented_points import OrientedPoints
 from .shape_error import ShapeError, apply_shape_error
 
-__all__ = ["PaperObject", "OBJECTS", "make_object", "box", "hollow_box", "ellipsoid", "sphere", "cylinders", "bottle"]
+__all__ = ["PaperObject", "OBJECTS", "make_object", "paper_mesh", "box", "hollow_box", "ellipsoid", "sphere", "cylinders", "bottle"]
 
 
 def _split_counts(weights: np.ndarray, total: int) -> np.ndarray:
@@ -305,3 +305,37 @@ def make_object(name: str, *, seed: int = 0, shape_error: ShapeError | None = No
     if shape_error is not None:
         cloud = apply_shape_error(cloud, shape_error, rng=rng)
     return cloud
+
+
+_PROFILES = {
+    "cylinders": [(0, 0), (0.030, 0), (0.030, 0.040), (0.018, 0.040), (0.018, 0.090), (0, 0.090)],
+    "bottle": [(0, 0), (0.020, 0), (0.020, 0.055), (0.011, 0.072), (0.011, 0.090), (0, 0.090)],
+}
+
+
+def paper_mesh(name: str) -> tuple[np.ndarray, np.ndarray]:
+    """A triangle mesh of a built-in object, for the physics judge (vertices (V, 3) m, faces (F, 3)).
+
+    Available for ``box``, ``sphere``, ``ellipsoid``, ``cylinders`` and ``bottle``
+    (the hollow box would need a mesh boolean).
+    """
+    import trimesh
+
+    if name == "box":
+        m = trimesh.creation.box(extents=(0.030, 0.120, 0.060))
+        m.apply_translation((0, 0, 0.030))
+    elif name == "sphere":
+        m = trimesh.creation.icosphere(subdivisions=4, radius=0.025)
+        m.apply_translation((0, 0, 0.025))
+    elif name == "ellipsoid":
+        m = trimesh.creation.icosphere(subdivisions=4, radius=1.0)
+        m.apply_scale((0.025, 0.035, 0.030))
+        m.apply_translation((0, 0, 0.030))
+    elif name in _PROFILES:
+        prof = np.array(_PROFILES[name])
+        m = trimesh.creation.revolve(prof[::-1], sections=64)  # revolve wants the profile top to bottom
+        if m.volume < 0:
+            m.invert()
+    else:
+        raise VoxgraspError(f"no mesh for {name!r}; meshes exist for box, sphere, ellipsoid, cylinders, bottle")
+    return np.asarray(m.vertices), np.asarray(m.faces)

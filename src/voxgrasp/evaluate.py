@@ -1,0 +1,185 @@
+"""``voxgrasp evaluate``: plan, then judge the grasps in physics, beside baselines.
+
+For each object (resting on the table, :mod:`voxgrasp.ycb`):
+
+1. the cloud a robot would see is sampled from its mesh (optionally with the
+   paper's shape error) and planned with :func:`voxgrasp.plan`;
+2. the top-1 and the top-K grasps are simulated (:mod:`voxgrasp.sim`);
+3. the same judge runs the baselines:
+
+   * ``random``: K feasible candidates of voxgrasp's own search drawn at random
+     (seeded) — what the ranking by F adds;
+   * ``topdown``: one grasp straight down through the cloud's centroid, closing
+     across its narrower horizontal side, fingers fully open — what a
+     hand-written heuristic gets;
+   * any **external planner**: a callable ``planner(cloud) -> [(hand2obj, width), ...]``
+     taking :class:`~voxgrasp.oriented_points.OrientedPoints` (metres, object
+     frame, +z up) and returning poses in voxgrasp's hand frame (x approach,
+     y closing, origin midway between the pads; see :mod:`voxgrasp.hand`) and
+     opening widths in metres (``None``: fully open), best first.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from .errors import VoxgraspError
+from .oriented_points import OrientedPoints
+from .planner import PlanConfig, plan
+from .progress import track
+from .shape_error import PAPER_SHAPE_ERROR
+from .sim import Judge, TrialConfig
+from .ycb import PlacedObject, observed_cloud
+
+__all__ = ["EvalConfig", "ExternalPlanner", "topdown_baseline", "evaluate_object", "evaluate", "report_markdown"]
+
+ExternalPlanner = Callable[[OrientedPoints], Sequence[tuple[np.ndarray, float | None]]]
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """Options of an evaluation.
+
+    Attributes
+    ----------
+    top_k : int
+        Grasps simulated per planner (default 5).
+    noise : str
+        ``"paper"`` (the paper's shape error) or ``"none"``.
+    seed : int
+    n_points : int
+        Samples drawn from each mesh.
+    plan : PlanConfig
+    trial : TrialConfig
+    """
+
+    top_k: int = 5
+    noise: str = "paper"
+    seed: int = 0
+    n_points: int = 10_000
+    plan: PlanConfig = field(default_factory=PlanConfig)
+    trial: TrialConfig = field(default_factory=TrialConfig)
+
+    def __post_init__(self) -> None:
+        if self.noise not in ("paper", "none"):
+            raise VoxgraspError(f"noise must be 'paper' or 'none', got {self.noise!r}")
+        if self.top_k < 1:
+            raise VoxgraspError("top_k must be at least 1")
+
+
+def topdown_baseline(cloud: OrientedPoints, hand) -> list[tuple[np.ndarray, float | None]]:
+    """One top-down grasp through the centroid, closing across the narrower horizontal side."""
+    p = cloud.points
+    c = p.mean(axis=0)
+    xy = p[:, :2] - c[:2]
+    _, vecs = np.linalg.eigh(xy.T @ xy)
+    closing = np.array([vecs[0, 0], vecs[1, 0], 0.0])  # the direction of least spread
+    approach = np.array([0.0, 0.0, -1.0])
+    T = np.eye(4)
+    T[:3, 0] = approach
+    T[:3, 1] = closing
+    T[:3, 2] = np.cross(approach, closing)
+    top = p[:, 2].max()
+    T[:3, 3] = [c[0], c[1], min(max(c[2], hand.pad_length / 2 + 0.005), top)]
+    return [(T, None)]
+
+
+def _trials(judge: Judge, poses) -> list:
+    return [judge.trial(T, w) for T, w in poses]
+
+
+def evaluate_object(obj: PlacedObject, config: EvalConfig = EvalConfig(), *, external: dict[str, ExternalPlanner] | None = None) -> dict:
+    """Plan and judge one object; return a row of results (JSON-ready)."""
+    se = PAPER_SHAPE_ERROR if config.noise == "paper" else None
+    cloud = observed_cloud(obj, n_points=config.n_points, seed=config.seed, shape_error=se)
+    t0 = time.perf_counter()
+    result = plan(cloud, config.plan, top=config.top_k)
+    t_plan = time.perf_counter() - t0
+    judge = Judge(obj.parts, config.plan.hand, config.trial)
+    row: dict = {"object": obj.name, "noise": config.noise, "points": len(cloud), "plan_s": round(t_plan, 4),
+                 "feasible": result.n_feasible, "convex_parts": len(obj.parts)}
+    ours = _trials(judge, [(g.hand2obj, g.width) for g in result.grasps])
+    row["voxgrasp"] = _summary(ours, config.top_k)
+    if not result.grasps:
+        row["voxgrasp"]["why_none"] = result.why_none()
+    rng = np.random.default_rng(config.seed)
+    feas = np.flatnonzero(np.isfinite(result.F.ravel()))
+    pick = rng.choice(feas, size=min(config.top_k, len(feas)), replace=False) if len(feas) else np.array([], int)
+    ps, ks = np.divmod(pick, result.F.shape[1])
+    rand = _trials(judge, [(result.candidates.hand2obj(p, k), float(result.candidates.width[p, k])) for p, k in zip(ps, ks)])
+    row["random"] = _summary(rand, config.top_k)
+    row["topdown"] = _summary(_trials(judge, topdown_baseline(cloud, config.plan.hand)), 1)
+    for name, planner in (external or {}).items():
+        poses = list(planner(cloud))[: config.top_k]
+        row[name] = _summary(_trials(judge, poses), config.top_k)
+    return row
+
+
+def _summary(results: list, k: int) -> dict:
+    reasons: dict[str, int] = {} if results else {"no_grasp": 1}
+    for r in results:
+        if not r.success:
+            reasons[r.reason] = reasons.get(r.reason, 0) + 1
+    return {
+        "top1": bool(results[0].success) if results else False,
+        "topk_rate": (sum(r.success for r in results[:k]) / k) if results else 0.0,
+        "trials": len(results),
+        "failures": reasons,
+        "trial_s": round(float(np.mean([r.seconds for r in results])), 4) if results else None,
+    }
+
+
+def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(), *, external: dict | None = None, progress: bool = False) -> dict:
+    """Evaluate many objects; return ``{"rows": [...], "summary": {...}}``."""
+    t0 = time.perf_counter()
+    rows = [evaluate_object(o, config, external=external) for o in track(list(objects), "evaluate", enabled=progress)]
+    methods = ["voxgrasp", "random", "topdown"] + list(external or {})
+    summary = {"objects": len(rows), "noise": config.noise, "top_k": config.top_k, "seed": config.seed, "wall_s": round(time.perf_counter() - t0, 2)}
+    for m in methods:
+        summary[m] = {
+            "top1_success": float(np.mean([r[m]["top1"] for r in rows])) if rows else 0.0,
+            "topk_mean": float(np.mean([r[m]["topk_rate"] for r in rows])) if rows else 0.0,
+        }
+    fails: dict[str, int] = {}
+    for r in rows:
+        for k, v in r["voxgrasp"]["failures"].items():
+            fails[k] = fails.get(k, 0) + v
+    summary["voxgrasp_failures"] = fails
+    return {"rows": rows, "summary": summary}
+
+
+def report_markdown(report: dict) -> str:
+    """The evaluation as markdown tables."""
+    s = report["summary"]
+    k = s["top_k"]
+    methods = [m for m in s if isinstance(s[m], dict) and "top1_success" in s[m]]
+    lines = [f"# Evaluation — noise: {s['noise']}, top-K = {k}, seed {s['seed']}, {s['objects']} objects", "",
+             "| method | top-1 success | top-K mean success |", "|---|---:|---:|"]
+    for m in methods:
+        lines.append(f"| {m} | {100 * s[m]['top1_success']:.1f} % | {100 * s[m]['topk_mean']:.1f} % |")
+    lines += ["", f"voxgrasp failures by reason: {s['voxgrasp_failures'] or 'none'}", "",
+              "| object | plan ms | voxgrasp top-1 | voxgrasp top-K | random top-K | top-down | voxgrasp failures |", "|---|---:|:---:|---:|---:|:---:|---|"]
+    for r in report["rows"]:
+        v = r["voxgrasp"]
+        lines.append(f"| {r['object']} | {1000 * r['plan_s']:.0f} | {'✓' if v['top1'] else '✗'} | {100 * v['topk_rate']:.0f} % | "
+                     f"{100 * r['random']['topk_rate']:.0f} % | {'✓' if r['topdown']['top1'] else '✗'} | {v['failures'] or ''} |")
+    return "\n".join(lines) + "\n"
+
+
+def write_report(report: dict, out: str | Path, stem: str) -> list[Path]:
+    """Write ``stem.json`` and ``stem.md`` into ``out``."""
+    from .formats import atomic_write
+
+    out = Path(out)
+    paths = [out / f"{stem}.json", out / f"{stem}.md"]
+    with atomic_write(paths[0], "w") as fh:
+        json.dump(report, fh, indent=2)
+    with atomic_write(paths[1], "w") as fh:
+        fh.write(report_markdown(report))
+    return paths

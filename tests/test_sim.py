@@ -1,0 +1,101 @@
+import logging
+
+import numpy as np
+import pytest
+
+from voxgrasp.convex import convex_parts
+from voxgrasp.errors import VoxgraspError
+from voxgrasp.objects import paper_mesh
+from voxgrasp.sim import Judge, TrialConfig, check_pose
+
+
+@pytest.fixture(scope="module")
+def box_parts():
+    v, f = paper_mesh("box")
+    return convex_parts(v, f)
+
+
+def top_grasp(x=0.0, y=0.0, z=0.035):
+    """Straight down onto the box, closing across its 30 mm side."""
+    T = np.eye(4)
+    T[:3, 0] = [0, 0, -1]
+    T[:3, 1] = [-1, 0, 0]
+    T[:3, 2] = np.cross(T[:3, 0], T[:3, 1])
+    T[:3, 3] = [x, y, z]
+    return T
+
+
+def test_a_centred_grasp_holds(box_parts):
+    r = Judge(box_parts).trial(top_grasp(), 0.030)
+    assert r.success and r.reason == "success" and r.lift > 0.08
+
+
+def test_coulomb_squeeze_threshold(box_parts):
+    # 0.2 kg, mu = 0.8, two pads: it holds when 2 mu F >= m g, i.e. F >= 1.226 N
+    def holds(force):
+        cfg = TrialConfig(mass=0.2, friction=0.8, squeeze_force=force, shake_time=0.0)
+        return Judge(box_parts, config=cfg).trial(top_grasp(), 0.030).success
+
+    assert not holds(0.7) and holds(2.5)
+    lo, hi = 0.7, 2.5
+    for _ in range(6):
+        mid = (lo + hi) / 2
+        lo, hi = (lo, mid) if holds(mid) else (mid, hi)
+    theory = 0.2 * 9.81 / (2 * 0.8)
+    assert abs((lo + hi) / 2 - theory) <= 0.2 * theory
+
+
+def test_a_grasp_beside_the_object_fails(box_parts):
+    r = Judge(box_parts).trial(top_grasp(y=0.15), 0.030)
+    assert not r.success and r.reason == "not_lifted"
+
+
+def test_too_wide_and_start_in_collision(box_parts):
+    j = Judge(box_parts)
+    assert j.trial(top_grasp(), 0.09).reason == "too_wide"
+    # closing across the 120 mm side: the open fingers start inside the box
+    T = top_grasp()
+    T[:3, 1] = [0, -1, 0]
+    T[:3, 2] = np.cross(T[:3, 0], T[:3, 1])
+    r = j.trial(T, None)
+    assert not r.success and r.reason == "start_collision"
+    # the hand placed under the table
+    assert j.trial(top_grasp(z=-0.02), 0.03).reason == "start_collision"
+
+
+def test_same_trial_same_result(box_parts):
+    j = Judge(box_parts)
+    a, b = j.trial(top_grasp(y=0.01), 0.03), j.trial(top_grasp(y=0.01), 0.03)
+    assert a.success == b.success and a.lift == b.lift
+
+
+def test_pose_must_be_rigid():
+    with pytest.raises(VoxgraspError, match="rigid"):
+        check_pose(np.diag([2.0, 1, 1, 1]))
+    with pytest.raises(VoxgraspError, match="4x4"):
+        check_pose(np.eye(3))
+
+
+def test_decomposition_is_cached(tmp_path):
+    v, f = paper_mesh("cylinders")  # not convex: CoACD runs
+    first = convex_parts(v, f, cache=tmp_path)
+    second = convex_parts(v, f, cache=tmp_path)
+    assert first.source == "coacd" and second.source == "cache" and len(first) == len(second) >= 2
+    assert len(list(tmp_path.glob("*.npz"))) == 1
+    for a, b in zip(first.vertices, second.vertices):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_convex_mesh_is_its_own_hull(tmp_path, box_parts):
+    assert box_parts.source == "hull" and len(box_parts) == 1
+
+
+def test_bad_meshes(tmp_path, caplog):
+    v, f = paper_mesh("box")
+    with pytest.raises(VoxgraspError, match="no volume"):
+        flat = v.copy()
+        flat[:, 2] = 0.0
+        convex_parts(flat, f, cache=tmp_path)
+    with caplog.at_level(logging.WARNING, logger="voxgrasp"):
+        convex_parts(v, f[:-2], cache=tmp_path)  # a box with one face missing
+    assert "not watertight" in caplog.text
