@@ -44,3 +44,12 @@ def test_bad_noise():
 
     with pytest.raises(VoxgraspError, match="noise"):
         EvalConfig(noise="loud")
+
+
+def test_report_files_with_success_bars(tmp_path, smoke_report):
+    from voxgrasp.evaluate import write_report
+
+    paths = write_report(smoke_report, tmp_path, "evaluate-paper")
+    assert [p.name for p in paths] == ["evaluate-paper.json", "evaluate-paper.md", "evaluate-paper.png"]
+    assert paths[2].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and paths[2].stat().st_size > 10_000
+    assert json.loads(paths[0].read_text())["summary"]["objects"] == 3

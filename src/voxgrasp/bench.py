@@ -110,6 +110,24 @@ def bench_scaling(repeat: int, quick: bool, progress: bool = False) -> str:
     return table + f"\n\nlog-log slope of time against surface voxels: **{slope:.2f}** (target ≤ 1.1: {'met' if slope <= 1.1 else 'NOT met'}).\n"
 
 
+def bench_judge(repeat: int) -> str:
+    """Physics-judge speed: trials per second on the paper's box (decomposition excluded)."""
+    from .convex import convex_parts
+    from .objects import paper_mesh
+    from .planner import plan
+    from .sim import Judge
+
+    v, f = paper_mesh("box")
+    judge = Judge(convex_parts(v, f))
+    grasps = plan(make_object("box", seed=0, shape_error=PAPER_SHAPE_ERROR), top=5).grasps
+    n = len(grasps)
+    t = median_time(lambda: [judge.trial(g.hand2obj, g.width) for g in grasps], repeat) / n
+    ok = sum(judge.trial(g.hand2obj, g.width).success for g in grasps)
+    rate = 1.0 / t
+    return _table(["object", "trials timed", "held", "median s per trial", "trials per second", "target"],
+                  [["paper's box, top-5 grasps", f"{n} x {repeat}", f"{ok}/{n}", f"{t:.4f}", f"{rate:.1f}", f"≥ 20 ({'met' if rate >= 20 else 'NOT met'})"]])
+
+
 def run_bench(*, repeat: int = 7, out: str | os.PathLike | None = None, quick: bool = False, progress: bool = False) -> str:
     """Run all benchmarks; return the markdown text and write it to ``out``."""
     threads = {k: os.environ.get(k, "unset") for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
@@ -136,6 +154,10 @@ def run_bench(*, repeat: int = 7, out: str | os.PathLike | None = None, quick: b
         "## Time against model size (the paper's box scaled, shape error, 5 mm voxels, 10° steps)",
         "",
         bench_scaling(repeat, quick, progress),
+        "",
+        "## Physics judge speed (issue: Judge; one core, MuJoCo)",
+        "",
+        bench_judge(repeat),
         "",
     ]
     text = "\n".join(head)

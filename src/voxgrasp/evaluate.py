@@ -173,13 +173,15 @@ def report_markdown(report: dict) -> str:
 
 
 def write_report(report: dict, out: str | Path, stem: str) -> list[Path]:
-    """Write ``stem.json`` and ``stem.md`` into ``out``."""
+    """Write ``stem.json``, ``stem.md`` and ``stem.png`` (success bars) into ``out``."""
+    from .figures import plot_success_rates
     from .formats import atomic_write
 
     out = Path(out)
-    paths = [out / f"{stem}.json", out / f"{stem}.md"]
+    paths = [out / f"{stem}.json", out / f"{stem}.md", out / f"{stem}.png"]
     with atomic_write(paths[0], "w") as fh:
         json.dump(report, fh, indent=2)
     with atomic_write(paths[1], "w") as fh:
         fh.write(report_markdown(report))
+    plot_success_rates(report, paths[2])
     return paths

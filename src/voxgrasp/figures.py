@@ -10,7 +10,7 @@ import numpy as np
 from .oriented_points import OrientedPoints
 from .voxel_model import VoxelModel
 
-__all__ = ["plot_voxel_model", "plot_grasps", "plot_displacement_curves", "hand_boxes", "voxel_quads"]
+__all__ = ["plot_voxel_model", "plot_grasps", "plot_displacement_curves", "plot_success_rates", "hand_boxes", "voxel_quads"]
 
 
 def _figure(width_px: int, height_px: int, dpi: int = 100):
@@ -276,5 +276,30 @@ def plot_displacement_curves(curves: dict, path: str | os.PathLike, *, title: st
     ax.grid(True, alpha=0.3)
     ax.legend()
     ax.set_title(title)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def plot_success_rates(report: dict, path: str | os.PathLike, *, size_px: tuple[int, int] | None = None) -> None:
+    """Bars of top-K success per object and method (from :func:`voxgrasp.evaluate.evaluate`)."""
+    rows = report["rows"]
+    methods = [m for m in ("voxgrasp", "random", "topdown") if rows and m in rows[0]]
+    n = len(rows)
+    w_px = size_px[0] if size_px else max(700, 22 * n + 200)
+    h_px = size_px[1] if size_px else 480
+    fig = _figure(w_px, h_px)
+    ax = fig.add_subplot(1, 1, 1)
+    x = np.arange(n)
+    width = 0.8 / max(1, len(methods))
+    for i, m in enumerate(methods):
+        key = "topk_rate" if m != "topdown" else "top1"
+        ax.bar(x + (i - (len(methods) - 1) / 2) * width, [float(r[m][key]) * 100 for r in rows], width, label=m)
+    ax.set_xticks(x)
+    ax.set_xticklabels([r["object"] for r in rows], rotation=75, ha="right", fontsize=7)
+    ax.set_ylabel("success [%] (top-K; top-down: its one grasp)")
+    ax.set_ylim(0, 105)
+    s = report["summary"]
+    ax.set_title(f"lift-and-shake success, noise: {s['noise']}, top-K = {s['top_k']}")
+    ax.legend(loc="lower left", fontsize=8)
     fig.tight_layout()
     _save(fig, path)
