@@ -128,8 +128,6 @@ def convex_parts(vertices: np.ndarray, faces: np.ndarray, *, cache: Path | None 
         raise VoxgraspError("the mesh encloses no volume (flat or degenerate): nothing to grasp")
     if mesh.is_watertight and mesh.volume >= 0.97 * hull_volume:
         return ConvexParts((hv,), (hf,), "hull")
-    if not mesh.is_watertight:
-        log.warning("the mesh is not watertight: CoACD remeshes it before decomposing (its volume is approximate)")
     key = hashlib.sha256(vertices.tobytes() + faces.tobytes() + repr(sorted(COACD_SETTINGS.items())).encode()).hexdigest()[:32]
     folder = cache or cache_dir()
     path = folder / f"{key}.npz"
@@ -137,6 +135,8 @@ def convex_parts(vertices: np.ndarray, faces: np.ndarray, *, cache: Path | None 
         with np.load(path) as z:
             n = int(z["n"])
             return ConvexParts(tuple(z[f"v{i}"] for i in range(n)), tuple(z[f"f{i}"] for i in range(n)), "cache")
+    if not mesh.is_watertight:
+        log.warning("the mesh is not watertight: CoACD remeshes it before decomposing (its volume is approximate)")
     # a forked child: a crash in CoACD's C++ code ends the child, not this process
     ctx = mp.get_context("fork")
     queue = ctx.Queue()

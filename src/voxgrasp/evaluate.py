@@ -138,8 +138,14 @@ def _summary(results: list, k: int) -> dict:
 def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(), *, external: dict | None = None, progress: bool = False) -> dict:
     """Evaluate many objects; return ``{"rows": [...], "summary": {...}}``."""
     t0 = time.perf_counter()
-    rows = [evaluate_object(o, config, external=external) for o in track(list(objects), "evaluate", enabled=progress)]
     methods = ["voxgrasp", "random", "topdown"] + list(external or {})
+    rows = []
+    for o in track(list(objects), "evaluate", enabled=progress):
+        try:
+            rows.append(evaluate_object(o, config, external=external))
+        except (VoxgraspError, ValueError) as exc:  # one bad object is recorded, the rest go on
+            failed = {"top1": False, "topk_rate": 0.0, "trials": 0, "failures": {"error": 1}, "trial_s": None}
+            rows.append({"object": o.name, "noise": config.noise, "error": str(exc).splitlines()[0], **{m: dict(failed) for m in methods}})
     summary = {"objects": len(rows), "noise": config.noise, "top_k": config.top_k, "seed": config.seed, "wall_s": round(time.perf_counter() - t0, 2)}
     for m in methods:
         summary[m] = {
@@ -163,11 +169,14 @@ def report_markdown(report: dict) -> str:
              "| method | top-1 success | top-K mean success |", "|---|---:|---:|"]
     for m in methods:
         lines.append(f"| {m} | {100 * s[m]['top1_success']:.1f} % | {100 * s[m]['topk_mean']:.1f} % |")
-    lines += ["", f"voxgrasp failures by reason: {s['voxgrasp_failures'] or 'none'}", "",
-              "| object | plan ms | voxgrasp top-1 | voxgrasp top-K | random top-K | top-down | voxgrasp failures |", "|---|---:|:---:|---:|---:|:---:|---|"]
+    errors = [f"{r['object']}: {r['error']}" for r in report["rows"] if "error" in r]
+    lines += ["", f"voxgrasp failures by reason: {s['voxgrasp_failures'] or 'none'}", ""]
+    if errors:
+        lines += ["Objects that could not be evaluated: " + "; ".join(errors), ""]
+    lines += ["| object | plan ms | voxgrasp top-1 | voxgrasp top-K | random top-K | top-down | voxgrasp failures |", "|---|---:|:---:|---:|---:|:---:|---|"]
     for r in report["rows"]:
         v = r["voxgrasp"]
-        lines.append(f"| {r['object']} | {1000 * r['plan_s']:.0f} | {'✓' if v['top1'] else '✗'} | {100 * v['topk_rate']:.0f} % | "
+        lines.append(f"| {r['object']} | {1000 * r.get('plan_s', float('nan')):.0f} | {'✓' if v['top1'] else '✗'} | {100 * v['topk_rate']:.0f} % | "
                      f"{100 * r['random']['topk_rate']:.0f} % | {'✓' if r['topdown']['top1'] else '✗'} | {v['failures'] or ''} |")
     return "\n".join(lines) + "\n"
 

@@ -152,7 +152,7 @@ def build_model_xml(parts: ConvexParts, hand: HandConfig, config: TrialConfig) -
     half_open = hand.max_opening / 2
     palm_y = hand.max_opening / 2 + T
     return f"""<mujoco model="voxgrasp-trial">
-  <compiler angle="radian" autolimits="true"/>
+  <compiler angle="radian" autolimits="true" inertiafromgeom="false"/>
   <option timestep="{config.timestep}" integrator="implicitfast" cone="elliptic" impratio="10"/>
   <default>
     <geom condim="4" friction="{mu} 0.005 0.0001" solref="0.004 1" solimp="0.95 0.99 0.001"/>
