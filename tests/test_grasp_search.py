@@ -161,3 +161,37 @@ def test_bad_search_config():
         SearchConfig(rotation_step_deg=7)
     with pytest.raises(VoxgraspError):
         SearchConfig(normal_tolerance_deg=95)
+
+
+def test_pad_shifts_let_the_hand_hold_a_low_object_from_above():
+    rng = np.random.default_rng(2)
+    low = build_voxel_model(dense_box((0.03, 0.12, 0.025), 100_000, rng, centre=(0, 0, 0.0125)))
+    hand = HandConfig()
+    plain = search_candidates(low, hand)
+    shifted = search_candidates(low, hand, SearchConfig(pad_shifts=(0.0, 0.0125, 0.025)))
+    K = plain.reason.shape[1]
+    np.testing.assert_array_equal(shifted.reason[:, :K], plain.reason)  # shift 0 is the paper's search, unchanged
+    assert shifted.feasible[:, K:].sum() > 0
+    # every shifted grasp keeps the whole hand above the desk, at the grasp and the pre-grasp pose
+    ps, rs = np.nonzero(shifted.feasible)
+    for p, r in zip(ps[:300], rs[:300]):
+        T = shifted.hand2obj(p, r)
+        pre = T.copy()
+        pre[:3, 3] -= hand.approach_distance * T[:3, 0]
+        for pose in (T, pre):
+            low_z = min(f[..., 2].min() for f in hand_boxes(hand, pose, shifted.width[p, r]).values())
+            assert low_z >= shifted.support_z - 1e-9
+        # P1 is still under pad 1
+        P1 = low.surface_centres[p]
+        local = np.linalg.inv(T) @ np.append(P1, 1.0)
+        assert abs(local[0]) <= hand.pad_length / 2 + 1e-9 and abs(local[2]) <= hand.pad_width / 2 + 1e-9
+
+
+def test_bad_pad_shifts():
+    from voxgrasp.errors import VoxgraspError
+
+    with pytest.raises(VoxgraspError, match="start with 0"):
+        SearchConfig(pad_shifts=(0.01,))
+    m = build_voxel_model(make_object("sphere", seed=0))
+    with pytest.raises(VoxgraspError, match="half the pad length"):
+        search_candidates(m, config=SearchConfig(pad_shifts=(0.0, 0.05)))

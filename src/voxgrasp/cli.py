@@ -116,6 +116,12 @@ def _plan_config(args):
         cfg = replace(cfg, hand=load_hand(args.hand))
     if getattr(args, "step", None) is not None:
         cfg = replace(cfg, search=replace(cfg.search, rotation_step_deg=args.step))
+    if getattr(args, "pad_shifts", None):
+        try:
+            shifts = tuple(float(x) for x in args.pad_shifts.split(","))
+        except ValueError:
+            raise VoxgraspError(f"--pad-shifts takes comma-separated metres, e.g. 0,0.0125,0.025; got {args.pad_shifts!r}") from None
+        cfg = replace(cfg, search=replace(cfg.search, pad_shifts=shifts))
     return cfg
 
 
@@ -281,7 +287,7 @@ def cmd_evaluate(args) -> int:
         rep = evaluate(objects, cfg, progress=show)
         reports[noise] = rep
         if args.out:
-            paths = write_report(rep, args.out, f"evaluate-{noise}")
+            paths = write_report(rep, args.out, f"evaluate-{noise}" + (f"-{args.tag}" if args.tag else ""))
             if not args.json:
                 print(f"wrote {', '.join(str(p) for p in paths)}")
         if not args.json:
@@ -397,6 +403,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--mesh-points", type=int, default=20_000, help="samples drawn from a mesh file")
     s.add_argument("--hand", help="hand TOML file or preset (paper, katana)")
     s.add_argument("--step", type=_positive_float, help="rotation step about the normal, degrees (default 10)")
+    s.add_argument("--pad-shifts", help="pad centre positions back from P1, metres, e.g. 0,0.0125,0.025 (default 0: the paper)")
     s.add_argument("--config", help="TOML configuration file ([voxel], [hand], [search], [objective])")
     s.add_argument("--top", type=int, default=10, help="how many grasps to report")
     s.add_argument("--out", help="write the grasps as JSON")
@@ -417,8 +424,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--limit", type=int, help="only the first N objects")
     s.add_argument("--hand", help="hand TOML file or preset (paper, katana)")
+    s.add_argument("--pad-shifts", help="pad centre positions back from P1, metres (default 0: the paper's pad centred on P1)")
     s.add_argument("--config", help="TOML configuration file")
     s.add_argument("--out", help="folder for evaluate-NOISE.json and .md")
+    s.add_argument("--tag", default="", help="suffix of the output file names (evaluate-NOISE-TAG.*)")
     s.add_argument("--list", action="store_true", help="list the YCB objects and whether they fit the hand")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_evaluate, voxel=None, min_points=None, close_gaps=None, step=None)

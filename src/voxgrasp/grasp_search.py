@@ -104,6 +104,12 @@ class SearchConfig:
         The hand must stay this far above the support plane, m.
     vertical_tolerance_deg : float
         Grasp axes this close to vertical get F2 = 1 (see :mod:`voxgrasp.gravity_balance`).
+    pad_shifts : tuple of float
+        Where the pad centre may sit, as distances back from P1 towards the palm,
+        m.  ``(0,)`` (default) is the paper's pad centred on P1; e.g.
+        ``(0, 0.015, 0.025)`` also tries P1 nearer the fingertips, which lets the
+        hand hold low objects from above without its fingertips going into the desk.
+        Each shift adds a set of rotations (``K`` per shift).
     axis_bin_deg : float
         Closing axes are grouped in direction bins of about this size, degrees;
         the voxels of a group share one closing axis (their mean normal), so the
@@ -119,8 +125,12 @@ class SearchConfig:
     support_margin: float = 0.0
     vertical_tolerance_deg: float = 10.0
     axis_bin_deg: float = 2.0
+    pad_shifts: tuple = (0.0,)
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "pad_shifts", tuple(float(x) for x in self.pad_shifts))
+        if not self.pad_shifts or self.pad_shifts[0] != 0.0 or min(self.pad_shifts) < 0:
+            raise VoxgraspError("pad_shifts must start with 0 (the pad centred on P1) and be non-negative, in metres")
         k = 360.0 / self.rotation_step_deg if self.rotation_step_deg > 0 else 0.0
         if not (self.rotation_step_deg > 0 and abs(k - round(k)) < 1e-9):
             raise VoxgraspError(f"rotation step must divide 360 degrees, got {self.rotation_step_deg}")
@@ -158,7 +168,9 @@ class Candidates:
     origin : ndarray, shape (M, K, 3)
         Grasp centres (hand-frame origins), m; NaN where infeasible.
     xi : ndarray, shape (K,)
-        The rotations, radians.
+        The rotation of each candidate column about P1's normal, radians.
+    shift : ndarray, shape (K,)
+        How far each column's pad centre is moved back from P1 towards the palm, m.
     support_z : float
         Support plane used, m.
     seconds : float
@@ -174,6 +186,7 @@ class Candidates:
     axes: np.ndarray
     origin: np.ndarray
     xi: np.ndarray
+    shift: np.ndarray
     support_z: float
     seconds: float
 
@@ -236,41 +249,61 @@ def closing_basis(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
 
 
 @functools.lru_cache(maxsize=32)
-def _cell_lists(hand: HandConfig, v: float, K: int, H: int, sub: int = 8):
-    """Per rotation, the cells of the pad footprint (with area weights) and of the palm's sweep.
+def _cell_lists(hand: HandConfig, v: float, K: int, H: int, shifts: tuple = (0.0,), sub: int = 8):
+    """Rotations, their footprint slots and cell lists.
 
-    Pure function of its (hashable) arguments, memoised: plans with the same
-    hand, voxel size and rotation step share it.
+    Rotation ``r = i_shift * K + k`` turns the hand by ``2πk/K`` and moves the pad
+    centre ``shifts[i_shift]`` back from P1 towards the palm.  Rotations whose pads
+    cover the same rectangle (ξ and ξ + 180° when the pad is centred on P1) form
+    one *slot* and share its column statistics.  Per slot: the footprint cells with
+    their area weights; per rotation: the cells of the palm's sweep.
+
+    Pure function of its (hashable) arguments, memoised.
     """
     L, W = hand.pad_length, hand.pad_width
-    a_lo = -L / 2 - hand.palm_depth - hand.approach_distance
     off = (np.arange(sub) + 0.5) / sub - 0.5
     oi, oj = (g.ravel() for g in np.meshgrid(off, off, indexing="ij"))
-    hf = int(np.ceil(np.hypot(L, W) / 2 / v)) + 1  # the footprint lies within this many cells of P1
+    hf = int(np.ceil((np.hypot(L, W) / 2 + max(shifts)) / v)) + 1  # the footprint lies within this many cells of P1
     fi = np.arange(-hf, hf + 1)
     FI, FJ = (g.ravel() for g in np.meshgrid(fi, fi, indexing="ij"))
     S = (FI[:, None] + oi[None]) * v  # sub-samples of every footprint cell
     T = (FJ[:, None] + oj[None]) * v
     idx = np.arange(-H, H + 1)
     I, J = (g.ravel() for g in np.meshgrid(idx, idx, indexing="ij"))
-    fp_ptr, fp_i, fp_j, fp_w = [0], [], [], []
+    rot_xi, rot_shift = [], []
     pm_ptr, pm_i, pm_j = [0], [], []
-    for k in range(K):
-        xi = 2 * np.pi * k / K
-        c, s = np.cos(xi), np.sin(xi)
-        alpha = S * c + T * s
+    for sh in shifts:
+        for k in range(K):
+            xi = 2 * np.pi * k / K
+            c, s = np.cos(xi), np.sin(xi)
+            rot_xi.append(xi)
+            rot_shift.append(sh)
+            ac = (I * c + J * s) * v + sh  # approach coordinate relative to the pad centre
+            bc = (I * s - J * c) * v
+            a_lo = -L / 2 - hand.palm_depth - hand.approach_distance
+            palm = (ac < -L / 2 - 1e-12) & (ac >= a_lo) & (np.abs(bc) <= hand.palm_width / 2 + 1e-12)
+            pm_i.append(I[palm]); pm_j.append(J[palm])
+            pm_ptr.append(pm_ptr[-1] + int(palm.sum()))
+    slots: list[list[int]] = []
+    for si, sh in enumerate(shifts):
+        if sh == 0.0 and K % 2 == 0:
+            slots += [[si * K + k, si * K + k + K // 2] for k in range(K // 2)]
+        else:
+            slots += [[si * K + k] for k in range(K)]
+    fp_ptr, fp_i, fp_j, fp_w = [0], [], [], []
+    for members in slots:
+        r = members[0]
+        c, s = np.cos(rot_xi[r]), np.sin(rot_xi[r])
+        alpha = S * c + T * s + rot_shift[r]
         beta = S * s - T * c
         weight = ((np.abs(alpha) <= L / 2 + 1e-12) & (np.abs(beta) <= W / 2 + 1e-12)).mean(axis=1)
         keep = weight > 0
         fp_i.append(FI[keep]); fp_j.append(FJ[keep]); fp_w.append(weight[keep])
         fp_ptr.append(fp_ptr[-1] + int(keep.sum()))
-        ac = (I * c + J * s) * v
-        bc = (I * s - J * c) * v
-        palm = (ac < -L / 2 - 1e-12) & (ac >= a_lo) & (np.abs(bc) <= hand.palm_width / 2 + 1e-12)
-        pm_i.append(I[palm]); pm_j.append(J[palm])
-        pm_ptr.append(pm_ptr[-1] + int(palm.sum()))
     cat = lambda xs, dt: np.ascontiguousarray(np.concatenate(xs), dtype=dt)  # noqa: E731
+    slot_ptr = np.concatenate([[0], np.cumsum([len(m) for m in slots])]).astype(np.int64)
     out = (
+        np.array(rot_xi, np.float64), np.array(rot_shift, np.float64), slot_ptr, np.array([r for m in slots for r in m], np.int64),
         np.array(fp_ptr, np.int64), cat(fp_i, np.int64), cat(fp_j, np.int64), cat(fp_w, np.float64),
         np.array(pm_ptr, np.int64), cat(pm_i, np.int64), cat(pm_j, np.int64),
     )
@@ -282,7 +315,7 @@ def _cell_lists(hand: HandConfig, v: float, K: int, H: int, sub: int = 8):
 @numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
 def _search_kernel(
     centres, normals, consistency, group_ptr, group_members, ge, gu, gw,
-    v, H, K, fp_ptr, fp_i, fp_j, fp_w, fp_lin, pm_ptr, pm_lin,
+    v, H, K, rot_xi, rot_shift, slot_ptr, slot_rot, fp_ptr, fp_i, fp_j, fp_w, fp_lin, pm_ptr, pm_lin,
     L, W, max_open, T, Pd, Pw, clear, D_app,
     cd, cos_tol, min_area, min_consistency, z_floor, map_side,
     reason, width_out, s1_out, s2_out, c1_out, c2_out, origin_out,
@@ -310,7 +343,7 @@ def _search_kernel(
     inv_v = 1.0 / v
     Ph = max_open / 2 + T
     va = v * v
-    half = K // 2 if K % 2 == 0 else K
+    n_slots = slot_ptr.shape[0] - 1
     G = group_ptr.shape[0] - 1
     for g in range(G):
         ex, ey, ez = ge[g, 0], ge[g, 1], ge[g, 2]
@@ -366,16 +399,19 @@ def _search_kernel(
             # bounds of the pad depths, from the axis column: d_front in [-cd, ax_lo], d_back in [ax_hi, ax_lo + max_open]
             ax_lo = dmin[c0] - dp
             ax_hi = dmax[c0] - dp
-            for kk in range(half):
-                # a rotation whose hand is below the support plane for every pad depth the
-                # footprint could give is rejected before the footprint is read
+            for sl in range(n_slots):
+                # the rotations of a slot share one footprint (xi and xi + 180 deg when the pad is
+                # centred on P1); a rotation whose hand is below the support plane for every pad
+                # depth the footprint could give is rejected before the footprint is read
+                m0 = slot_ptr[sl]
+                m1 = slot_ptr[sl + 1]
                 sure = 0
-                for k in (kk, kk + half):
-                    if k >= K:
-                        continue
-                    xi = 2.0 * np.pi * k / K
+                for mi in range(m0, m1):
+                    k = slot_rot[mi]
+                    xi = rot_xi[k]
                     az = np.cos(xi) * uz + np.sin(xi) * wz
                     bz = np.sin(xi) * uz - np.cos(xi) * wz
+                    pcz = pz - rot_shift[k] * az  # height of the pad centre
                     spread = L / 2 * abs(az) + W / 2 * abs(bz) + T / 2 * abs(ez)
                     hf = (ax_lo if ez > 0 else -cd) - T / 2
                     hb = (ax_lo + max_open if ez > 0 else ax_hi) + T / 2
@@ -384,18 +420,17 @@ def _search_kernel(
                     best = 1e30
                     for shift in (0.0, -D_app):
                         extra = 0.0 if shift == 0.0 else clear
-                        best = min(best, pz + shift * az + (hf - extra) * ez - spread, pz + shift * az + (hb + extra) * ez - spread)
+                        best = min(best, pcz + shift * az + (hf - extra) * ez - spread, pcz + shift * az + (hb + extra) * ez - spread)
                     if best < z_floor - 1e-9:
                         sure += 1
                         reason[p, k] = 6
-                if sure == (2 if half < K else 1):
+                if sure == m1 - m0:
                     continue
-                # rotation kk + K/2 has the same footprint: share its column statistics
                 d_front = BIG
                 d_back = -BIG
                 early = 0
                 blocked_at = dp - cd - 1e-9
-                for f in range(fp_ptr[kk], fp_ptr[kk + 1]):
+                for f in range(fp_ptr[sl], fp_ptr[sl + 1]):
                     c = c0 + fp_lin[f]
                     if dmin[c] < d_front:
                         d_front = dmin[c]
@@ -415,9 +450,9 @@ def _search_kernel(
                     elif d_back - d_front > max_open + 1e-9:
                         early = 2
                 if early != 0:
-                    reason[p, kk] = early
-                    if half < K:
-                        reason[p, kk + half] = early
+                    for mi in range(m0, m1):
+                        if reason[p, slot_rot[mi]] == 0:
+                            reason[p, slot_rot[mi]] = early
                     continue
                 width = d_back - d_front
                 mid = 0.5 * (d_front + d_back)
@@ -429,24 +464,27 @@ def _search_kernel(
                 sj1 = 0.0
                 si2 = 0.0
                 sj2 = 0.0
-                for k in (kk, kk + half):
-                    if k >= K:
-                        continue
-                    xi = 2.0 * np.pi * k / K
+                for mi in range(m0, m1):
+                    k = slot_rot[mi]
+                    if reason[p, k] != 0:
+                        continue  # rejected by the early support bound
+                    xi = rot_xi[k]
                     cs = np.cos(xi)
                     sn = np.sin(xi)
                     # support plane: lowest point of fingers and palm at the grasp and the pre-grasp pose
                     az = cs * uz + sn * wz
                     bz = sn * uz - cs * wz
+                    psh = rot_shift[k]
+                    pcz = pz - psh * az
                     aa = abs(az)
                     ab = abs(bz)
                     ae = abs(ez)
                     low = 1e30
                     for shift in (0.0, -D_app):
                         extra = 0.0 if shift == 0.0 else clear
-                        zf1 = pz + shift * az + (d_front - T / 2 - extra) * ez - (L / 2 * aa + W / 2 * ab + T / 2 * ae)
-                        zf2 = pz + shift * az + (d_back + T / 2 + extra) * ez - (L / 2 * aa + W / 2 * ab + T / 2 * ae)
-                        zp = pz + (shift - L / 2 - Pd / 2) * az + mid * ez - (Pd / 2 * aa + Pw / 2 * ab + Ph * ae)
+                        zf1 = pcz + shift * az + (d_front - T / 2 - extra) * ez - (L / 2 * aa + W / 2 * ab + T / 2 * ae)
+                        zf2 = pcz + shift * az + (d_back + T / 2 + extra) * ez - (L / 2 * aa + W / 2 * ab + T / 2 * ae)
+                        zp = pcz + (shift - L / 2 - Pd / 2) * az + mid * ez - (Pd / 2 * aa + Pw / 2 * ab + Ph * ae)
                         low = min(low, zf1, zf2, zp)
                     if low < z_floor - 1e-9:
                         reason[p, k] = 6
@@ -456,7 +494,7 @@ def _search_kernel(
                         counted = True
                         n1all = 0.0
                         n2all = 0.0
-                        for f in range(fp_ptr[kk], fp_ptr[kk + 1]):
+                        for f in range(fp_ptr[sl], fp_ptr[sl + 1]):
                             c = c0 + fp_lin[f]
                             wgt = fp_w[f]
                             if dmin[c] - dp <= d_front + cd:
@@ -505,9 +543,11 @@ def _search_kernel(
                     c2_out[p, k, 1] = py + a2 * uy + b2 * wy + d_back * ey
                     c2_out[p, k, 2] = pz + a2 * uz + b2 * wz + d_back * ez
                     o = d_front + width / 2
-                    origin_out[p, k, 0] = px + o * ex
-                    origin_out[p, k, 1] = py + o * ey
-                    origin_out[p, k, 2] = pz + o * ez
+                    ax_ = cs * ux + sn * wx
+                    ay_ = cs * uy + sn * wy
+                    origin_out[p, k, 0] = px - psh * ax_ + o * ex
+                    origin_out[p, k, 1] = py - psh * ay_ + o * ey
+                    origin_out[p, k, 2] = pcz + o * ez
 
         # empty the columns this group used
         for q in range(M):
@@ -584,22 +624,27 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
     ge, gu, gw = closing_basis(axes)
     consistency = np.where(ok_normal, model.normal_consistency, 0.0)
     support_z = float(centres[:, 2].min()) if config.support_z is None else float(config.support_z)
-    r_lat = np.hypot(hand.pad_length / 2 + hand.palm_depth + hand.approach_distance, max(hand.palm_width, hand.pad_width) / 2)
+    r_lat = np.hypot(hand.pad_length / 2 + max(config.pad_shifts) + hand.palm_depth + hand.approach_distance, max(hand.palm_width, hand.pad_width) / 2)
     H = int(np.ceil(r_lat / v)) + 1
     span = np.linalg.norm(centres.max(axis=0) - centres.min(axis=0))
     map_side = int(np.ceil(span / v)) + 2 * H + 3
-    fp_ptr, fp_i, fp_j, fp_w, pm_ptr, pm_i, pm_j = _cell_lists(hand, float(v), K, H)
-    reason = np.zeros((M, K), np.int8)
-    width = np.full((M, K), np.nan)
-    s1 = np.zeros((M, K))
-    s2 = np.zeros((M, K))
-    c1 = np.full((M, K, 3), np.nan)
-    c2 = np.full((M, K, 3), np.nan)
-    origin = np.full((M, K, 3), np.nan)
+    shifts = config.pad_shifts
+    if max(shifts) > hand.pad_length / 2 - v / 2:
+        raise VoxgraspError(f"pad shifts must stay under half the pad length less half a voxel ({(hand.pad_length - v) / 2 * 1000:g} mm): P1 must stay under the pad")
+    rot_xi, rot_shift, slot_ptr, slot_rot, fp_ptr, fp_i, fp_j, fp_w, pm_ptr, pm_i, pm_j = _cell_lists(hand, float(v), K, H, shifts)
+    R = len(rot_xi)
+    reason = np.zeros((M, R), np.int8)
+    width = np.full((M, R), np.nan)
+    s1 = np.zeros((M, R))
+    s2 = np.zeros((M, R))
+    c1 = np.full((M, R, 3), np.nan)
+    c2 = np.full((M, R, 3), np.nan)
+    origin = np.full((M, R, 3), np.nan)
     _search_kernel(
         centres, normals, consistency, group_ptr, order.astype(np.int64),
         np.ascontiguousarray(ge), np.ascontiguousarray(gu), np.ascontiguousarray(gw),
-        float(v), int(H), int(K), fp_ptr, fp_i, fp_j, fp_w, fp_i * map_side + fp_j, pm_ptr, pm_i * map_side + pm_j,
+        float(v), int(H), int(R), rot_xi, rot_shift, slot_ptr, slot_rot,
+        fp_ptr, fp_i, fp_j, fp_w, fp_i * map_side + fp_j, pm_ptr, pm_i * map_side + pm_j,
         hand.pad_length, hand.pad_width, hand.max_opening, hand.finger_thickness, hand.palm_depth,
         hand.palm_width, hand.approach_clearance, hand.approach_distance,
         config.contact_depth * v, float(np.cos(np.deg2rad(config.normal_tolerance_deg))), config.min_contact_area,
@@ -607,4 +652,4 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
         reason, width, s1, s2, c1, c2, origin,
     )
     axes = np.stack([ge[labels], gu[labels], gw[labels]], axis=1)
-    return Candidates(reason, width, s1, s2, c1, c2, axes, origin, 2 * np.pi * np.arange(K) / K, support_z, time.perf_counter() - t0)
+    return Candidates(reason, width, s1, s2, c1, c2, axes, origin, rot_xi, rot_shift, support_z, time.perf_counter() - t0)
