@@ -145,7 +145,7 @@ def build_model_xml(parts: ConvexParts, hand: HandConfig, config: TrialConfig) -
     mu = config.friction
     assets, geoms = [], []
     for i, (v, f) in enumerate(zip(parts.vertices, parts.faces)):
-        assets.append(f'<mesh name="part{i}" vertex="{_fmt(v)}" face="{_fmt(f)}"/>')
+        assets.append(f'<mesh name="part{i}" vertex="{_fmt(v)}" face="{_fmt(f)}" inertia="shell"/>')
         geoms.append(f'<geom name="obj{i}" type="mesh" mesh="part{i}" group="1"/>')
     com, inertia = parts.inertia(config.mass)
     L, W, T = hand.pad_length, hand.pad_width, hand.finger_thickness
