@@ -84,14 +84,28 @@ def load_config(path: str | os.PathLike | None) -> Config:
     """
     if path is None:
         return Config()
+    return read_toml(path, config_from_dict, missing="no such configuration file")
+
+
+def read_toml(path: str | os.PathLike, build, *, missing: str):
+    """Read a TOML file and ``build(data)`` from it; every failure is a VoxgraspError naming the file.
+
+    Parameters
+    ----------
+    path : path-like
+    build : callable
+        Turns the parsed tables into the value wanted (raising VoxgraspError on bad keys or types).
+    missing : str
+        The reason given when the file does not exist.
+    """
     try:
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
     except FileNotFoundError:
-        raise VoxgraspError(f"{path}: no such configuration file") from None
+        raise VoxgraspError(f"{path}: {missing}") from None
     except tomllib.TOMLDecodeError as exc:
         raise VoxgraspError(f"{path}: not valid TOML ({exc})") from None
     try:
-        return config_from_dict(data)
+        return build(data)
     except VoxgraspError as exc:
         raise VoxgraspError(f"{path}: {exc.reason}") from None

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import tomllib
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,17 +108,7 @@ def load_hand(spec: str | os.PathLike | None) -> HandConfig:
         return HAND_PRESETS["paper"]
     if str(spec) in HAND_PRESETS:
         return HAND_PRESETS[str(spec)]
-    from .config import _build
+    from .config import _build, read_toml
 
-    try:
-        with open(spec, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise VoxgraspError(f"{spec}: no such hand file, and not a preset ({', '.join(HAND_PRESETS)})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise VoxgraspError(f"{spec}: not valid TOML ({exc})") from None
-    data = data.get("hand", data)
-    try:
-        return _build(HandConfig, data, "hand")
-    except VoxgraspError as exc:
-        raise VoxgraspError(f"{spec}: {exc.reason}") from None
+    return read_toml(spec, lambda data: _build(HandConfig, data.get("hand", data), "hand"),
+                     missing=f"no such hand file, and not a preset ({', '.join(HAND_PRESETS)})")
