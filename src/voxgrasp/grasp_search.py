@@ -326,8 +326,9 @@ def _search_kernel(
     BIG = 1e30
     dmin = np.full(ncell, BIG)
     dmax = np.full(ncell, -BIG)
-    fflag = np.zeros(ncell, np.bool_)
-    bflag = np.zeros(ncell, np.bool_)
+    # per column: the nearest voxel facing pad 1 and the farthest facing pad 2
+    fmin = np.full(ncell, BIG)
+    bmax = np.full(ncell, -BIG)
     s_all = np.empty(M)
     t_all = np.empty(M)
     d_all = np.empty(M)
@@ -339,7 +340,6 @@ def _search_kernel(
     NY = np.ascontiguousarray(normals[:, 1])
     NZ = np.ascontiguousarray(normals[:, 2])
     c_all = np.empty(M, np.int64)
-    f_all = np.empty(M, np.int8)
     inv_v = 1.0 / v
     Ph = max_open / 2 + T
     va = v * v
@@ -367,14 +367,14 @@ def _search_kernel(
             if d > dmax[c]:
                 dmax[c] = d
             cosn = n_all[q]
-            f_all[q] = 1 if cosn >= cos_tol else (2 if cosn <= -cos_tol else 0)
-        # pass 2: which columns have a facing voxel at their near / far end
-        for q in range(M):
-            c = c_all[q]
-            if f_all[q] == 1 and d_all[q] <= dmin[c] + cd:
-                fflag[c] = True
-            elif f_all[q] == 2 and d_all[q] >= dmax[c] - cd:
-                bflag[c] = True
+            if cosn >= cos_tol:
+                if d < fmin[c]:
+                    fmin[c] = d
+            elif cosn <= -cos_tol:
+                if d > bmax[c]:
+                    bmax[c] = d
+        # a column has a voxel facing pad 1 at its near end when fmin <= dmin + cd,
+        # and one facing pad 2 at its far end when bmax >= dmax - cd
         for m in range(group_ptr[g], group_ptr[g + 1]):
             p = group_members[m]
             if consistency[p] < min_consistency:
@@ -499,13 +499,13 @@ def _search_kernel(
                             wgt = fp_w[f]
                             if dmin[c] - dp <= d_front + cd:
                                 n1all += wgt
-                                if fflag[c]:
+                                if fmin[c] <= dmin[c] + cd:
                                     n1 += wgt
                                     si1 += wgt * fp_i[f]
                                     sj1 += wgt * fp_j[f]
                             if dmax[c] - dp >= d_back - cd:
                                 n2all += wgt
-                                if bflag[c]:
+                                if bmax[c] >= dmax[c] - cd:
                                     n2 += wgt
                                     si2 += wgt * fp_i[f]
                                     sj2 += wgt * fp_j[f]
@@ -554,8 +554,8 @@ def _search_kernel(
             c = c_all[q]
             dmin[c] = BIG
             dmax[c] = -BIG
-            fflag[c] = False
-            bflag[c] = False
+            fmin[c] = BIG
+            bmax[c] = -BIG
 
 def group_axes(normals: np.ndarray, bin_deg: float) -> tuple[np.ndarray, np.ndarray]:
     """Group surface voxels whose normals fall in the same direction bin.
