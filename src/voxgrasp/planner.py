@@ -226,24 +226,27 @@ def _distinct(cand: Candidates, ranked: np.ndarray, K: int, top: int, voxel: flo
     closing axis up to sign, since the same grasp is found from either finger.
     """
     chosen: list[int] = []
-    cos_max = np.cos(np.deg2rad(max_angle_deg))
-    kept_T: list[np.ndarray] = []
+    cos_max = float(np.cos(np.deg2rad(max_angle_deg)))
+    lim = (voxel + 1e-12) ** 2
+    kept: list[tuple] = []  # (origin, approach, closing) as plain tuples: a few comparisons per candidate
     for start in range(0, len(ranked), 256):
         block = ranked[start : start + 256]
         ps, ks = np.divmod(block, K)
         Ts = cand.hand2obj(ps, ks)
-        for idx, T in zip(block, Ts):
+        origins, approaches, closings = Ts[:, :3, 3].tolist(), Ts[:, :3, 0].tolist(), Ts[:, :3, 1].tolist()
+        for idx, o, a, c in zip(block.tolist(), origins, approaches, closings):
             if len(chosen) >= top:
                 return np.array(chosen, dtype=np.int64)
-            repeat = any(
-                np.linalg.norm(T[:3, 3] - U[:3, 3]) <= voxel + 1e-12
-                and T[:3, 0] @ U[:3, 0] >= cos_max
-                and abs(T[:3, 1] @ U[:3, 1]) >= cos_max
-                for U in kept_T
-            )
+            repeat = False
+            for ko, ka, kc in kept:
+                if ((o[0] - ko[0]) ** 2 + (o[1] - ko[1]) ** 2 + (o[2] - ko[2]) ** 2 <= lim
+                        and a[0] * ka[0] + a[1] * ka[1] + a[2] * ka[2] >= cos_max
+                        and abs(c[0] * kc[0] + c[1] * kc[1] + c[2] * kc[2]) >= cos_max):
+                    repeat = True
+                    break
             if not repeat:
-                chosen.append(int(idx))
-                kept_T.append(T)
+                chosen.append(idx)
+                kept.append((o, a, c))
     return np.array(chosen, dtype=np.int64)
 
 
