@@ -6,7 +6,6 @@ from voxgrasp.figures import hand_boxes
 from voxgrasp.grasp_search import REASON_KEYS, SearchConfig, closing_basis, search_candidates
 from voxgrasp.hand import HandConfig
 from voxgrasp.objects import make_object
-from voxgrasp.oriented_points import OrientedPoints
 from voxgrasp.shape_error import PAPER_SHAPE_ERROR
 from voxgrasp.voxel_model import build_voxel_model
 

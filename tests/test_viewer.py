@@ -9,7 +9,7 @@ import pytest
 from voxgrasp.objects import make_object
 from voxgrasp.planner import plan
 from voxgrasp.shape_error import PAPER_SHAPE_ERROR
-from voxgrasp.viewer import viewer_html, write_viewer
+from voxgrasp.viewer import write_viewer
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +35,7 @@ def test_page_is_self_contained_and_small(box_page):
 def test_page_holds_the_plan(box_page):
     path, result = box_page
     html = path.read_text()
-    assert f'"rank":10' in html and f'"surface":{result.model.n_surface}' in html
+    assert '"rank":10' in html and f'"surface":{result.model.n_surface}' in html
 
 
 def _browser():

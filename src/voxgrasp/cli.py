@@ -265,7 +265,6 @@ def _eval_objects(spec: list[str], limit: int | None, progress: bool):
 
 
 def cmd_evaluate(args) -> int:
-    from dataclasses import replace
 
     from .evaluate import EvalConfig, evaluate, report_markdown, write_report
     from .progress import wants_progress

@@ -29,7 +29,7 @@ of its mesh (:mod:`voxgrasp.convex`).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 

@@ -46,7 +46,6 @@ inside was filled for a model more than 2 voxels thick) rather than hidden.
 from __future__ import annotations
 
 import os
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -393,10 +392,3 @@ def load_voxel_model(path: str | os.PathLike) -> VoxelModel:
         raise
     except Exception as exc:
         raise VoxgraspError(f"{path}: cannot read voxel model ({type(exc).__name__})") from None
-
-
-def timed_build(cloud: OrientedPoints, config: VoxelConfig) -> tuple[VoxelModel, float]:
-    """Build the model and return it with the wall time in seconds."""
-    t0 = time.perf_counter()
-    model = build_voxel_model(cloud, config)
-    return model, time.perf_counter() - t0
