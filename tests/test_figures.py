@@ -30,3 +30,41 @@ def test_exposed_faces_of_a_block():
     quads, owner = voxel_quads(mask)
     assert len(quads) == 6 * 4  # a 2x2x2 block shows 4 faces on each side
     assert mask[tuple(owner.T)].all()
+
+
+def _check_png(path, width, height):
+    img = _read_png(path)
+    assert img.shape[:2] == (height, width)
+    rgb = img[..., :3].reshape(-1, 3)
+    assert (rgb < 0.95).any(axis=1).mean() > 0.03  # something drawn, not a blank page
+    assert len(np.unique((rgb * 255).astype(int), axis=0)) > 50
+
+
+def test_grasp_figure(tmp_path):
+    from voxgrasp.figures import plot_grasps
+    from voxgrasp.planner import plan
+
+    r = plan(make_object("box", seed=0), top=5)
+    path = tmp_path / "g.png"
+    plot_grasps(r, path, size_px=(900, 700))
+    _check_png(path, 900, 700)
+
+
+def test_displacement_curves_figure(tmp_path):
+    from voxgrasp.figures import plot_displacement_curves
+
+    y = np.linspace(-0.05, 0.05, 21)
+    path = tmp_path / "c.png"
+    plot_displacement_curves({"exact": (y, 1 + 100 * y**2), "noisy": (y, 1.1 + 90 * y**2)}, path, size_px=(800, 450))
+    _check_png(path, 800, 450)
+
+
+def test_success_bars_figure(tmp_path):
+    from voxgrasp.figures import plot_success_rates
+
+    row = lambda name, a, b, c: {"object": name, "voxgrasp": {"topk_rate": a}, "random": {"topk_rate": b}, "topdown": {"top1": c}}  # noqa: E731
+    report = {"rows": [row("a", 1.0, 0.6, True), row("b", 0.4, 0.2, False), row("c", 0.8, 0.8, True)],
+              "summary": {"noise": "paper", "top_k": 5}}
+    path = tmp_path / "s.png"
+    plot_success_rates(report, path, size_px=(700, 480))
+    _check_png(path, 700, 480)
