@@ -124,8 +124,34 @@ def bench_judge(repeat: int) -> str:
     t = median_time(lambda: [judge.trial(g.hand2obj, g.width) for g in grasps], repeat) / n
     ok = sum(judge.trial(g.hand2obj, g.width).success for g in grasps)
     rate = 1.0 / t
-    return _table(["object", "trials timed", "held", "median s per trial", "trials per second", "target"],
-                  [["paper's box, top-5 grasps", f"{n} x {repeat}", f"{ok}/{n}", f"{t:.4f}", f"{rate:.1f}", f"≥ 20 ({'met' if rate >= 20 else 'NOT met'})"]])
+    speed = _table(["object", "trials timed", "held", "median s per trial", "trials per second", "target"],
+                   [["paper's box, top-5 grasps", f"{n} x {repeat}", f"{ok}/{n}", f"{t:.4f}", f"{rate:.1f}", f"≥ 20 ({'met' if rate >= 20 else 'NOT met'})"]])
+    return speed + "\n\n" + bench_coulomb(judge)
+
+
+def bench_coulomb(judge) -> str:
+    """The judge's squeeze threshold for the 0.2 kg box with mu = 0.8 (no shake), by bisection, beside m g / 2 mu."""
+    from .sim import Judge, TrialConfig
+
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1] = [0, 0, -1], [-1, 0, 0]
+    T[:3, 2] = np.cross(T[:3, 0], T[:3, 1])
+    T[:3, 3] = [0, 0, 0.035]
+    parts = judge.parts
+
+    def holds(force: float) -> bool:
+        cfg = TrialConfig(mass=0.2, friction=0.8, squeeze_force=force, shake_time=0.0)
+        return Judge(parts, config=cfg).trial(T, 0.030).success
+
+    lo, hi = 0.5, 3.0
+    for _ in range(8):
+        mid = (lo + hi) / 2
+        lo, hi = (lo, mid) if holds(mid) else (mid, hi)
+    found, theory = (lo + hi) / 2, 0.2 * 9.81 / (2 * 0.8)
+    err = (found - theory) / theory
+    return _table(["case", "squeeze threshold per pad", "Coulomb m g / 2 mu", "difference", "target"],
+                  [["0.2 kg box, mu 0.8, top grasp", f"{found:.3f} N", f"{theory:.3f} N", f"{100 * err:+.1f} %",
+                    f"within 20 % ({'met' if abs(err) <= 0.2 else 'NOT met'})"]])
 
 
 def run_bench(*, repeat: int = 7, out: str | os.PathLike | None = None, quick: bool = False, progress: bool = False) -> str:

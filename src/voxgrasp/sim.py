@@ -213,6 +213,7 @@ class Judge:
         import mujoco
 
         self._mj = mujoco
+        self.parts = parts
         self.hand = hand
         self.config = config
         self.model = mujoco.MjModel.from_xml_string(build_model_xml(parts, hand, config))
