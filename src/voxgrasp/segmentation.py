@@ -96,7 +96,8 @@ class SegmentConfig:
     min_cluster_points : int
         Smaller clusters are noise.
     on_plane_height : float
-        A cluster stands on the plane when its lowest point is at most this high.
+        A cluster stands on the plane when its lowest point is at most this high
+        (a round object seen from above shows nothing of its lowest part).
     near_radius : float
         ``near`` must be within this distance of the chosen cluster.
     foot_height : float
@@ -116,7 +117,7 @@ class SegmentConfig:
     cluster_voxel: float = 0.003
     cluster_eps: float = 0.010
     min_cluster_points: int = 100
-    on_plane_height: float = 0.02
+    on_plane_height: float = 0.05
     near_radius: float = 0.10
     foot_height: float = 0.0015
     foot_angle_deg: float = 45.0
