@@ -133,6 +133,7 @@ def _check_seed(seed):
     margin = 0.005
     sp = plan_scene([view], cfg, SceneConfig(support_margin=margin), near=A[:3, :3] @ target_c + A[:3, 3], top=20)
     world2true = np.linalg.inv(A @ sc.objects[0].obj2world)
+    assert sp.result.grasps  # the check below must have grasps to check
     _no_hand_below(sp, cfg.hand, world2true, margin)
 
 
