@@ -59,7 +59,7 @@ class PatchConfig:
     """
 
     max_edge_px: float = 40.0
-    max_edge_3d: float | None = 0.02
+    max_edge_3d: float | None = 0.01
     stride: int = 1
     neighbours: int = 2
     min_shared: int = 12
@@ -147,7 +147,7 @@ class PatchResult:
     n_patches : int
         Triangles kept.
     dropped : dict of str to int
-        Dropped triangles by reason (long_edge_px, long_edge_3d, fold, edge_on).
+        Dropped triangles by reason (outside_crop, long_edge_px, long_edge_3d, fold, edge_on).
     n_cropped : int
         Points dropped by the crop.
     warnings : tuple of str
@@ -169,6 +169,64 @@ def _signed_area(uv: np.ndarray, tri: np.ndarray) -> np.ndarray:
     return (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
 
 
+def _rasterise(tri_uv: np.ndarray, image_size: tuple, stride: int = 1, chunk_pixels: int = 4_000_000) -> tuple[np.ndarray, np.ndarray]:
+    """Pixel centres inside triangles.
+
+    Parameters
+    ----------
+    tri_uv : ndarray, shape (T, 3, 2)
+        Triangle corners, pixels.
+    image_size : (width, height)
+    stride : int
+        Only pixels whose column and row are multiples of ``stride``.
+
+    Returns
+    -------
+    triangle : ndarray, shape (N,), int
+        Which triangle each pixel is in (a pixel on a shared edge may be listed for both).
+    bary : ndarray, shape (N, 3)
+        Its barycentric coordinates in that triangle.
+    """
+    w, h = image_size
+    s = float(stride)
+    lo = np.ceil((tri_uv.min(1) - 0.5) / s)  # first pixel index / stride
+    hi = np.floor((np.minimum(tri_uv.max(1), [w, h]) - 0.5) / s)
+    lo = np.maximum(lo, 0)
+    n = np.maximum(hi - lo + 1, 0).astype(np.int64)  # (T, 2) columns, rows
+    count = n[:, 0] * n[:, 1]
+    out_t, out_b = [], []
+    start = 0
+    T = len(tri_uv)
+    while start < T:
+        cum = np.cumsum(count[start:])
+        stop = start + max(1, int(np.searchsorted(cum, chunk_pixels)))
+        idx = np.arange(start, min(stop, T))
+        c = count[idx]
+        tot = int(c.sum())
+        if tot:
+            t_of = np.repeat(idx, c)
+            local = np.arange(tot) - np.repeat(np.cumsum(c) - c, c)
+            nx = n[t_of, 0]
+            px = (lo[t_of, 0] + local % nx) * s + 0.5
+            py = (lo[t_of, 1] + local // nx) * s + 0.5
+            a, b, cc = tri_uv[t_of, 0], tri_uv[t_of, 1], tri_uv[t_of, 2]
+            v0, v1 = b - a, cc - a
+            v2x, v2y = px - a[:, 0], py - a[:, 1]
+            den = v0[:, 0] * v1[:, 1] - v1[:, 0] * v0[:, 1]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                b1 = (v2x * v1[:, 1] - v1[:, 0] * v2y) / den
+                b2 = (v0[:, 0] * v2y - v2x * v0[:, 1]) / den
+            b0 = 1.0 - b1 - b2
+            eps = -1e-9
+            ok = (b0 >= eps) & (b1 >= eps) & (b2 >= eps) & (den != 0)
+            out_t.append(t_of[ok])
+            out_b.append(np.column_stack([b0[ok], b1[ok], b2[ok]]))
+        start = int(idx[-1]) + 1
+    if not out_t:
+        return np.zeros(0, np.int64), np.zeros((0, 3))
+    return np.concatenate(out_t), np.concatenate(out_b)
+
+
 def pair_patches(
     uv: np.ndarray,
     X: np.ndarray,
@@ -178,6 +236,7 @@ def pair_patches(
     *,
     uv_other: np.ndarray | None = None,
     metric: bool = True,
+    crop: "Crop | None" = None,
 ) -> tuple[np.ndarray, np.ndarray, int, dict]:
     """Triangle patches of one image pair, filled pixel by pixel.
 
@@ -196,6 +255,9 @@ def pair_patches(
         The same features in the other image (for the fold check).
     metric : bool
         Whether ``X`` is in metres (the 3-D edge threshold applies only then).
+    crop : Crop, optional
+        Only triangles with a vertex inside are filled (the caller drops the
+        filled points outside).
 
     Returns
     -------
@@ -207,7 +269,7 @@ def pair_patches(
     """
     uv = np.asarray(uv, float)
     X = np.asarray(X, float)
-    dropped = {"long_edge_px": 0, "long_edge_3d": 0, "fold": 0, "edge_on": 0}
+    dropped = {"long_edge_px": 0, "long_edge_3d": 0, "fold": 0, "edge_on": 0, "outside_crop": 0}
     empty = (np.zeros((0, 3)), np.zeros((0, 3)), 0, dropped)
     if len(uv) < 3:
         return empty
@@ -218,6 +280,10 @@ def pair_patches(
     tri = dl.simplices
     n_tri = len(tri)
     keep = np.ones(n_tri, bool)
+    if crop is not None:
+        outside = ~crop.mask(X)[tri].any(1)
+        dropped["outside_crop"] = int(outside.sum())
+        keep &= ~outside
 
     def edges(P):
         a, b, c = P[tri[:, 0]], P[tri[:, 1]], P[tri[:, 2]]
@@ -251,26 +317,10 @@ def pair_patches(
     if not keep.any():
         return np.zeros((0, 3)), np.zeros((0, 3)), n_tri, dropped
 
-    # pixel centres inside the bounding box of the kept triangles
-    s = int(config.stride)
-    kv = np.unique(tri[keep])
-    lo = np.floor(uv[kv].min(0)).astype(int)
-    hi = np.ceil(uv[kv].max(0)).astype(int)
-    w, h = image_size
-    lo = np.maximum(lo, 0)
-    hi = np.minimum(hi, [int(w), int(h)])
-    us = np.arange(lo[0], hi[0], s) + 0.5
-    vs = np.arange(lo[1], hi[1], s) + 0.5
-    if not len(us) or not len(vs):
-        return np.zeros((0, 3)), np.zeros((0, 3)), n_tri, dropped
-    grid = np.stack(np.meshgrid(us, vs), -1).reshape(-1, 2)
-    simplex = dl.find_simplex(grid)
-    inside = simplex >= 0
-    inside[inside] = keep[simplex[inside]]
-    grid, simplex = grid[inside], simplex[inside]
-    T = dl.transform[simplex]
-    b01 = np.einsum("nij,nj->ni", T[:, :2], grid - T[:, 2])
-    bary = np.column_stack([b01, 1.0 - b01.sum(1)])
+    # every pixel centre inside a kept triangle (rasterised per triangle, vectorised)
+    kt = np.flatnonzero(keep)
+    sel, bary = _rasterise(uv[tri[kt]], image_size, int(config.stride))
+    simplex = kt[sel]
     verts = tri[simplex]
     Xv = X[verts]  # (N, 3, 3)
     if config.perspective_correct:
@@ -348,11 +398,12 @@ def triangle_patches(sfm, config: PatchConfig = PatchConfig(), *, crop: Crop | N
     pairs = neighbour_pairs(sfm, neighbours=config.neighbours, min_shared=config.min_shared)
     P, N = [], []
     n_tri, n_kept = 0, 0
-    dropped = {"long_edge_px": 0, "long_edge_3d": 0, "fold": 0, "edge_on": 0}
+    dropped = {"long_edge_px": 0, "long_edge_3d": 0, "fold": 0, "edge_on": 0, "outside_crop": 0}
     for i, j in track(pairs, "triangle patches", enabled=progress):
         a, b = sfm.images[i], sfm.images[j]
         uv_a, uv_b, rows = _common(a, b)
-        pts, nrm, nt, dr = pair_patches(uv_a, sfm.points[rows], a.world2cam, (a.width, a.height), config, uv_other=uv_b, metric=sfm.metric)
+        pts, nrm, nt, dr = pair_patches(uv_a, sfm.points[rows], a.world2cam, (a.width, a.height), config,
+                                        uv_other=uv_b, metric=sfm.metric, crop=crop)
         n_tri += nt
         n_kept += nt - sum(dr.values())
         for k, v in dr.items():
