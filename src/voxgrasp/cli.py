@@ -178,6 +178,8 @@ def cmd_plan(args) -> int:
     from .planner import plan
 
     config = _plan_config(args)
+    if getattr(args, "depth", None):
+        return _cmd_plan_scene(args, config)
     cloud, source = _load_source(args)
     result = plan(cloud, config, top=args.top)
     if not result.grasps:
@@ -195,6 +197,112 @@ def cmd_plan(args) -> int:
         _grasp_table(result, args.top),
     ] + [f"warning: {w}" for w in result.model.warnings] + ([f"wrote {', '.join(written)}"] if written else []))
     _emit(args, human, result.to_dict())
+    return 0
+
+
+def _load_views(args):
+    from .depth import load_view
+
+    depths, cams = args.depth or [], args.camera or []
+    if not depths:
+        raise VoxgraspError("give at least one --depth image")
+    if not cams:
+        raise VoxgraspError("give a --camera file (intrinsics fx, fy, cx, cy, width, height; optional cam2world)")
+    if len(cams) not in (1, len(depths)):
+        raise VoxgraspError(f"give one --camera for all depth images or one per --depth ({len(depths)} depth, {len(cams)} camera)")
+    return [load_view(d, cams[i if len(cams) > 1 else 0]) for i, d in enumerate(depths)]
+
+
+def _near(args):
+    if not getattr(args, "near", None):
+        return None
+    try:
+        xyz = [float(x) for x in args.near.split(",")]
+    except ValueError:
+        xyz = []
+    if len(xyz) != 3 or not np.isfinite(xyz).all():
+        raise VoxgraspError(f"--near takes x,y,z in metres (world frame), got {args.near!r}")
+    return np.array(xyz)
+
+
+def _scene_config(args):
+    from .scene import SceneConfig
+
+    return SceneConfig(complete=not getattr(args, "no_complete", False), support_margin=getattr(args, "support_margin", 0.005))
+
+
+def _cmd_plan_scene(args, config) -> int:
+    from .scene import plan_scene
+
+    if args.input or args.object:
+        raise VoxgraspError("give either INPUT / --object or --depth images, not both")
+    views = _load_views(args)
+    sp = plan_scene(views, config, _scene_config(args), near=_near(args), top=args.top)
+    result, seg = sp.result, sp.segmentation
+    if not result.grasps:
+        if args.json:
+            print(json.dumps(sp.to_dict(), indent=2))
+        raise VoxgraspError(result.why_none())
+    cloud = sp.completion.cloud if sp.completion is not None else seg.object
+    written = []
+    if args.out:
+        from .formats import atomic_write
+
+        with atomic_write(args.out, "w") as fh:
+            json.dump(sp.to_dict(), fh, indent=2)
+        written.append(str(args.out))
+    args_no_out = argparse.Namespace(**{**vars(args), "out": None})
+    written += _write_plan_outputs(result, args_no_out, cloud, f"{len(views)} depth view(s)")
+    n = seg.plane.normal
+    hyp = int(sp.completion.hypothesised.sum()) if sp.completion is not None else 0
+    t = result.timings
+    human = "\n".join([
+        f"{len(views)} depth view(s): desk plane n = ({n[0]:+.3f} {n[1]:+.3f} {n[2]:+.3f}), offset {seg.plane.offset:.4f} m; "
+        f"{seg.n_clusters} object(s) on it; target: {len(seg.object):,} observed points" + (f" + {hyp:,} hypothesised (unseen back)" if hyp else ""),
+        f"model: {result.model.n_surface} surface / {result.model.n_solid} solid voxels ({result.model.voxel_size * 1000:g} mm); "
+        f"candidates: {result.n_candidates:,} evaluated, {result.n_feasible:,} feasible; planning {t['total'] * 1000:.1f} ms",
+        "grasps in the object frame (desk plane z = 0, +z its normal; obj2world in --out):",
+        _grasp_table(result, args.top),
+    ] + [f"warning: {w}" for w in result.model.warnings] + ([f"wrote {', '.join(written)}"] if written else []))
+    _emit(args, human, sp.to_dict())
+    return 0
+
+
+def cmd_segment(args) -> int:
+    from .depth import fuse_views
+    from .formats import atomic_write, write_oriented_points
+    from .segmentation import segment
+
+    views = _load_views(args)
+    sc = _scene_config(args)
+    seg = segment(fuse_views(views, sc.depth), sc.segment, near=_near(args), viewpoints=np.array([v.camera.centre for v in views]))
+    cloud = seg.object_world if args.world else seg.object
+    data = {"plane": seg.plane.to_dict(), "obj2world": seg.obj2world.tolist(), "objects_on_plane": seg.n_clusters,
+            "object_points": len(seg.object), "cloud_frame": "world" if args.world else "object (desk plane z = 0, +z its normal)"}
+    write_oriented_points(args.out, cloud)
+    if args.plane:
+        with atomic_write(args.plane, "w") as fh:
+            json.dump(data, fh, indent=2)
+    n = seg.plane.normal
+    human = (f"desk plane n = ({n[0]:+.3f} {n[1]:+.3f} {n[2]:+.3f}), offset {seg.plane.offset:.4f} m; {seg.n_clusters} object(s) on it\n"
+             f"wrote {len(cloud):,} points of the target ({data['cloud_frame']} frame) to {args.out}" + (f"; plane and obj2world to {args.plane}" if args.plane else ""))
+    _emit(args, human, {**data, "out": args.out, "plane_out": args.plane})
+    return 0
+
+
+def cmd_render_scene(args) -> int:
+    from .scene_render import orbit_cameras, render_views, write_scene
+    from .bench_scene import scene_for
+
+    sc = scene_for(args.object, args.other, seed=args.seed)
+    target = sc.objects[0].obj2world[:3, 3] + [0.0, 0.0, 0.03]
+    views = render_views(sc, orbit_cameras(target, args.views, distance=args.distance, elevation_deg=args.elevation))
+    paths = write_scene(args.out, sc, views)
+    near = ",".join(f"{x:.3f}" for x in target)
+    human = (f"rendered {args.object} beside {args.other} on a desk (top at z = {sc.desk_z} m) from {args.views} view(s)\n"
+             f"wrote {', '.join(str(p) for p in paths)}\n"
+             f"try: voxgrasp plan --depth {args.out}/view0.png --camera {args.out}/view0.json --near {near}")
+    _emit(args, human, {"files": [str(p) for p in paths], "near": target.tolist()})
     return 0
 
 
@@ -366,8 +474,30 @@ def cmd_bench(args) -> int:
 
     from .progress import wants_progress
 
-    text = run_bench(repeat=args.repeat, out=args.out, quick=args.quick, progress=wants_progress(quiet=args.quiet))
+    if args.batch:
+        from .bench_batch import write_batch_doc
+
+        text = write_batch_doc(args.out, repeat=args.repeat or 3, n_objects=args.objects, progress=wants_progress(quiet=args.quiet))
+        print(text)
+        return 0
+    text = run_bench(repeat=args.repeat or 7, out=args.out, quick=args.quick, progress=wants_progress(quiet=args.quiet))
     print(text)
+    return 0
+
+
+def cmd_batch(args) -> int:
+    from .batch import BatchConfig, run_batch, summary_markdown
+    from .progress import wants_progress
+
+    cfg = BatchConfig(mode=args.mode, top_k=args.top, noise=args.noise, seed=args.seed, n_points=args.n_points,
+                      mesh_points=args.mesh_points, units=args.units, plan=_plan_config(args))
+    summary = run_batch(args.inputs, cfg, args.out, engine=args.engine, address=args.address, workers=args.workers,
+                        retry_failed=args.retry_failed, timeout=args.timeout, progress=wants_progress(quiet=args.quiet, json_output=args.json))
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(summary_markdown(summary))
+        print(f"wrote {Path(args.out) / 'results.parquet'}, summary.json, summary.md and parts/ (one record per object)")
     return 0
 
 
@@ -377,6 +507,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-vv for debug)")
     p.add_argument("-q", "--quiet", action="store_true", help="only errors")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def scene_options(s):
+        s.add_argument("--depth", action="append", help="depth image (16-bit PNG in mm, .npy in m, .npz); repeat for more views")
+        s.add_argument("--camera", action="append", help="camera file (JSON/YAML: fx fy cx cy width height [cam2world depth_scale]); one, or one per --depth")
+        s.add_argument("--near", help="approximate target position x,y,z, metres, world frame (default: the largest object on the desk)")
+        s.add_argument("--support-margin", type=float, default=0.005, help="with --depth: the hand stays this far above the desk, m")
+        s.add_argument("--no-complete", action="store_true", help="with --depth: plan on the observed points only (no hypothesised back)")
 
     def voxel_and_input_options(s):
         s.add_argument("--voxel", type=_positive_float, help="voxel edge in metres (default 0.005)")
@@ -408,7 +545,27 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--png", help="write a picture of the voxel model and the best hand pose")
     s.add_argument("--html", help="write a self-contained interactive 3-D viewer (one HTML file)")
     s.add_argument("--json", action="store_true", help="machine-readable output on stdout")
+    scene_options(s)
     s.set_defaults(func=cmd_plan)
+
+    s = sub.add_parser("segment", help="depth images -> the object on the desk (oriented points) and the desk plane")
+    scene_options(s)
+    s.add_argument("-o", "--out", required=True, help="object cloud (.ply .pcd .xyz .csv .npy .npz)")
+    s.add_argument("--plane", help="write the plane and obj2world as JSON")
+    s.add_argument("--world", action="store_true", help="write the cloud in the world frame (default: the object frame, desk z = 0)")
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=cmd_segment)
+
+    s = sub.add_parser("render-scene", help="render a desk scene to depth PNGs + camera JSON + masks (for trying --depth)")
+    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--object", default="006_mustard_bottle", help="target: a YCB name or a built-in object (box, bottle, ...)")
+    s.add_argument("--other", default="cylinders", help="the second object beside it")
+    s.add_argument("--views", type=int, default=1, help="cameras on a circle around the target")
+    s.add_argument("--distance", type=_positive_float, default=0.55, help="camera distance from the target, m")
+    s.add_argument("--elevation", type=float, default=45.0, help="camera elevation, degrees")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=cmd_render_scene)
 
     s = sub.add_parser("experiment", help="reproduce the paper's experiments (fig7, fig8, fig5, table, all)")
     s.add_argument("name", help="fig7 | fig8 | fig5 | table | all")
@@ -450,10 +607,33 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_demo)
 
     s = sub.add_parser("bench", help="speed and size figures beside the paper's; writes a markdown table")
-    s.add_argument("--repeat", type=int, default=7, help="runs per figure (the median is quoted)")
+    s.add_argument("--repeat", type=int, help="runs per figure (the median is quoted; default 7, with --batch 3)")
     s.add_argument("--quick", action="store_true", help="fewer, smaller runs (for a smoke test)")
+    s.add_argument("--batch", action="store_true", help="instead: batch evaluate on Ray (2 workers) against one process (minutes)")
+    s.add_argument("--objects", type=int, default=40, help="with --batch: how many YCB objects")
     s.add_argument("--out", help="write the tables (markdown) here")
     s.set_defaults(func=cmd_bench)
+
+    s = sub.add_parser("batch", help="plan or evaluate whole object datasets (resumable; locally or on Ray)")
+    s.add_argument("mode", choices=["plan", "evaluate"])
+    s.add_argument("inputs", nargs="+", help="files, folders, built-in names, ycb (all graspable YCB objects), ycb:NAME")
+    s.add_argument("--out", required=True, help="results folder (parts/, events.jsonl, results.parquet, summary.json)")
+    s.add_argument("--engine", default="ray", choices=["ray", "local"], help="ray (default) or local: one process, for small runs and debugging")
+    s.add_argument("--address", help="join this Ray cluster (host:port or ray://host:port) instead of starting a local runtime")
+    s.add_argument("--workers", type=int, help="CPUs of the local Ray runtime (default: all cores)")
+    s.add_argument("--top", type=int, help="grasps kept (plan, default 10) or simulated per planner (evaluate, default 5)")
+    s.add_argument("--noise", default="paper", choices=["paper", "none"], help="shape error of sampled clouds")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--n-points", type=int, default=10_000, help="samples of YCB and mesh surfaces for the observed cloud")
+    s.add_argument("--retry-failed", action="store_true", help="run again the objects an earlier run recorded as failed")
+    s.add_argument("--timeout", type=_positive_float, help="seconds an object may take on Ray before it is cancelled and retried once")
+    voxel_and_input_options(s)
+    s.add_argument("--hand", help="hand TOML file or preset (paper, katana)")
+    s.add_argument("--step", type=_positive_float, help="rotation step about the normal, degrees (default 10)")
+    s.add_argument("--pad-shifts", help="pad centre positions back from P1, metres (default 0)")
+    s.add_argument("--config", help="TOML configuration file")
+    s.add_argument("--json", action="store_true", help="print the summary as JSON")
+    s.set_defaults(func=cmd_batch)
     return p
 
 

@@ -1,0 +1,218 @@
+"""Scene benchmarks: segmentation on rendered desks, grasps from one depth view judged in physics.
+
+Run with ``voxgrasp bench --scene --out docs/scene-bench.md`` (minutes; the
+default ``voxgrasp bench`` adds only the quick segmentation table).
+
+* **Segmentation**: scenes of a target beside a second object on a desk
+  (desk top at z = 0.75 m), one 640×480 view each at a random azimuth and
+  elevation; the target is chosen with ``near`` = its true centre moved by up
+  to 2 cm (the paper's "approximate position").  Object-point IoU: over the
+  back-projected points (pixels with a normal), the points segmentation gave
+  the target against the points of its ground-truth mask; plane normal error
+  against the true desk normal.
+* **Single-view grasps**: for each YCB object (``ycb.graspable_names()``),
+  one 640×480 view from 45° elevation at 0.55 m; segment, complete the
+  unseen back (:mod:`voxgrasp.partial_view`), plan (shifted pads), and judge the
+  top-1 and the top-K grasps in MuJoCo (:mod:`voxgrasp.sim`) against the true
+  mesh, the planned world pose mapped into the object's true resting frame
+  (so segmentation and plane errors count).  Beside it: the observed points
+  only (no completion), and the full cloud (``ycb.observed_cloud``, all sides
+  but the underside, no noise) with the same plan configuration.  Every planned
+  hand pose of every method is checked against the desk: the lowest corner of
+  the hand's boxes (grasp and pre-grasp) in the true frame must be above z = 0.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from .errors import VoxgraspError
+from .grasp_search import SearchConfig
+from .planner import PlanConfig, plan
+from .progress import track
+
+__all__ = ["mesh_for", "scene_for", "bench_segmentation", "bench_single_view", "scene_bench_markdown", "run_scene_bench"]
+
+BUILTIN = ("box", "sphere", "ellipsoid", "cylinders", "bottle")
+SHIFTED = PlanConfig(search=SearchConfig(pad_shifts=(0.0, 0.0125, 0.025)))
+
+
+def mesh_for(name: str):
+    """A placed object (:class:`voxgrasp.ycb.PlacedObject`: resting on z = 0, convex parts) by YCB or built-in name."""
+    from .objects import paper_mesh
+    from .ycb import load_ycb, place_mesh, ycb_names
+
+    if name in BUILTIN:
+        v, f = paper_mesh(name)
+        return place_mesh(name, v, f)
+    if name in ycb_names():
+        return load_ycb(name)
+    raise VoxgraspError(f"unknown object {name!r}: a YCB name (`voxgrasp evaluate --list`) or one of {', '.join(BUILTIN)}")
+
+
+def scene_for(target: str, other: str = "cylinders", *, seed: int = 0, desk_z: float = 0.75):
+    """A desk scene: ``target`` near (0.05, 0.02) on the desk, ``other`` beside it; returns the Scene.
+
+    Built-in objects are used as meshes only (no convex decomposition), so this is quick for them.
+    """
+    from .scene_render import desk_scene
+
+    def mesh(name):
+        if name in BUILTIN:
+            from .objects import paper_mesh
+
+            v, f = paper_mesh(name)
+            v = v - [(v[:, 0].min() + v[:, 0].max()) / 2, (v[:, 1].min() + v[:, 1].max()) / 2, v[:, 2].min()]
+            return name, v, f
+        po = mesh_for(name)
+        return name, po.vertices, po.faces
+
+    rng = np.random.default_rng(seed)
+    return desk_scene(mesh(target), [mesh(other)], desk_z=desk_z, yaw=float(rng.uniform(0, np.pi)), seed=seed)
+
+
+def bench_segmentation(pairs, *, seed: int = 0, progress: bool = False) -> tuple[str, dict]:
+    """Segmentation IoU and plane error on rendered scenes; returns (markdown table, summary)."""
+    from .depth import depth_to_cloud
+    from .scene_render import orbit_cameras, render_views
+    from .segmentation import segment
+
+    rows, ious, angles = [], [], []
+    for i, (target, other) in enumerate(track(list(pairs), "segmentation on rendered scenes", enabled=progress)):
+        rng = np.random.default_rng(seed + i)
+        sc = scene_for(target, other, seed=seed + i)
+        centre = sc.objects[0].obj2world[:3, 3] + [0.0, 0.0, 0.03]
+        cams = orbit_cameras(centre, 1, azimuth_deg=float(rng.uniform(-180, 180)), elevation_deg=float(rng.uniform(30, 65)),
+                             distance=float(rng.uniform(0.45, 0.7)))
+        rv = render_views(sc, cams)[0]
+        cloud, pix = depth_to_cloud(rv.view(), return_pixels=True)
+        truth = rv.mask[pix[:, 0], pix[:, 1]] == 1
+        near = centre + rng.uniform(-0.02, 0.02, 3)
+        t0 = time.perf_counter()
+        try:
+            seg = segment(cloud, near=near, viewpoints=[rv.camera.centre])
+            ms = (time.perf_counter() - t0) * 1000
+            iou = float((seg.mask & truth).sum() / (seg.mask | truth).sum())
+            ang = float(np.degrees(np.arccos(np.clip(seg.plane.normal[2], -1, 1))))
+            err = ""
+        except VoxgraspError as exc:
+            ms, iou, ang, err = (time.perf_counter() - t0) * 1000, 0.0, float("nan"), exc.reason
+        ious.append(iou)
+        angles.append(ang)
+        rows.append([target, other, f"{int(truth.sum()):,}", f"{iou:.3f}", f"{ang:.3f}", f"{ms:.0f}", err])
+    from .bench import _table
+
+    table = _table(["target", "beside", "target points (mask)", "IoU", "plane normal error °", "segment ms", "error"], rows)
+    ious_a, ang_a = np.array(ious), np.array(angles)
+    summary = {"scenes": len(rows), "iou_min": float(ious_a.min()), "iou_median": float(np.median(ious_a)),
+               "iou_ge_095": int((ious_a >= 0.95).sum()), "plane_deg_max": float(np.nanmax(ang_a)) if np.isfinite(ang_a).any() else float("nan")}
+    return table, summary
+
+
+def _judge_all(judge, poses_widths):
+    return [judge.trial(T, w) for T, w in poses_widths]
+
+
+def bench_single_view(names, *, top_k: int = 5, config: PlanConfig = SHIFTED, progress: bool = False) -> tuple[str, dict]:
+    """Top-1 / top-K success from one rendered depth view vs the full cloud; desk intersections. Returns (markdown, summary)."""
+    from .scene import SceneConfig, hand_lowest_point, plan_scene
+    from .scene_render import orbit_cameras, render_views
+    from .sim import Judge
+    from .ycb import observed_cloud
+
+    full_cfg = dataclasses.replace(config, search=dataclasses.replace(config.search, support_z=0.0, support_margin=0.005))
+    methods = ("single view", "single view, no completion", "full cloud")
+    rows, stats = [], {m: {"top1": 0, "topk": 0.0, "none": 0, "below": 0, "poses": 0, "fail": {}} for m in methods}
+    for i, name in enumerate(track(list(names), "single-view grasps (plan + judge)", enabled=progress)):
+        po = mesh_for(name)
+        sc = scene_for(name, "cylinders", seed=i)
+        true2world = sc.objects[0].obj2world
+        world2true = np.linalg.inv(true2world)
+        centre = true2world[:3, 3] + [0.0, 0.0, 0.03]
+        rv = render_views(sc, orbit_cameras(centre, 1, azimuth_deg=-90.0, elevation_deg=45.0, distance=0.55))[0]
+        view = rv.view()
+        judge = Judge(po.parts, config.hand)
+        row = [name]
+        for m in methods:
+            t0 = time.perf_counter()
+            try:
+                if m == "full cloud":
+                    res = plan(observed_cloud(po, seed=i), full_cfg, top=top_k)
+                    poses = [(g.hand2obj, g.width) for g in res.grasps]
+                else:
+                    sp = plan_scene([view], config, SceneConfig(complete=(m == "single view")), near=centre, top=top_k)
+                    poses = [(world2true @ T, g.width) for T, g in zip(sp.hand2world(), sp.result.grasps)]
+                note = ""
+            except VoxgraspError as exc:
+                poses, note = [], exc.reason
+            plan_s = time.perf_counter() - t0
+            below = sum(hand_lowest_point(T, w, config.hand) < 0.0 for T, w in poses)
+            results = _judge_all(judge, poses)
+            s = stats[m]
+            s["poses"] += len(poses)
+            s["below"] += below
+            if not results:
+                s["none"] += 1
+                s["fail"]["no_grasp"] = s["fail"].get("no_grasp", 0) + 1
+            else:
+                s["top1"] += bool(results[0].success)
+                s["topk"] += sum(r.success for r in results) / top_k
+                if not results[0].success:
+                    s["fail"][results[0].reason] = s["fail"].get(results[0].reason, 0) + 1
+            top1 = "–" if not results else ("✓" if results[0].success else f"✗ {results[0].reason}")
+            row += [top1, f"{sum(r.success for r in results)}/{len(results)}", str(below), f"{plan_s:.1f}"]
+            if note:
+                row[-4] = f"– ({note[:40]})"
+        rows.append(row)
+    from .bench import _table
+
+    head = ["object"]
+    for m in methods:
+        head += [f"{m}: top-1", "held of top-K", "below desk", "s"]
+    n = max(len(rows), 1)
+    summary = {m: {"top1_success": s["top1"] / n, "topk_mean": s["topk"] / n, "no_grasp": s["none"], "poses_checked": s["poses"],
+                   "poses_below_desk": s["below"], "top1_failures": s["fail"]} for m, s in stats.items()}
+    summary["objects"] = len(rows)
+    summary["top_k"] = top_k
+    return _table(head, rows), summary
+
+
+def scene_bench_markdown(seg: tuple[str, dict] | None, grasp: tuple[str, dict] | None) -> str:
+    """The scene figures as markdown."""
+    out = []
+    if seg is not None:
+        t, s = seg
+        out += ["### Segmentation on rendered scenes (one 640×480 view each, target chosen with --near ± 2 cm)", "",
+                f"{s['scenes']} scenes: IoU ≥ 0.95 in {s['iou_ge_095']}/{s['scenes']} (min {s['iou_min']:.3f}, median {s['iou_median']:.3f}); "
+                f"plane normal error at most {s['plane_deg_max']:.3f}° (target ≤ 1°: {'met' if s['plane_deg_max'] <= 1 else 'NOT met'}).", "", t, ""]
+    if grasp is not None:
+        t, s = grasp
+        k = s["top_k"]
+        out += [f"### Grasps from one rendered depth view vs the full cloud ({s['objects']} YCB objects, physics judge, top-K = {k})", "",
+                "| method | top-1 success | top-K mean success | no grasp | planned poses checked | poses below the desk | top-1 failures |",
+                "|---|---:|---:|---:|---:|---:|---|"]
+        for m in ("single view", "single view, no completion", "full cloud"):
+            r = s[m]
+            out.append(f"| {m} | {100 * r['top1_success']:.1f} % | {100 * r['topk_mean']:.1f} % | {r['no_grasp']} | {r['poses_checked']} | "
+                       f"{r['poses_below_desk']} | {r['top1_failures'] or ''} |")
+        out += ["", t, ""]
+    return "\n".join(out)
+
+
+def run_scene_bench(*, n_objects: int = 15, n_scenes: int = 12, quick: bool = False, progress: bool = False) -> str:
+    """Both scene figures (``quick``: segmentation only, on built-in objects)."""
+    from .ycb import graspable_names
+
+    builtin_pairs = [(a, b) for a in BUILTIN for b in BUILTIN if a != b]
+    rng = np.random.default_rng(0)
+    pairs = [builtin_pairs[i] for i in rng.choice(len(builtin_pairs), size=min(n_scenes // 2, len(builtin_pairs)), replace=False)]
+    if quick:
+        return scene_bench_markdown(bench_segmentation(pairs[:4], progress=progress), None)
+    names = list(graspable_names())
+    pick = [names[i] for i in np.linspace(0, len(names) - 1, min(n_objects, len(names))).round().astype(int)]
+    ycb_pairs = [(n, "cylinders") for n in pick[: n_scenes - len(pairs)]]
+    seg = bench_segmentation(pairs + ycb_pairs, progress=progress)
+    return scene_bench_markdown(seg, bench_single_view(pick, progress=progress))
