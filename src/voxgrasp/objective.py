@@ -45,8 +45,8 @@ class ObjectiveConfig:
 
     w1: float = 1.0
     w2: float = 0.1
-    w3: float = 0.0
-    w4: float = 0.0
+    w3: float = 0.05
+    w4: float = 0.1
     s0_fraction: float = 0.8
 
     def __post_init__(self) -> None:

@@ -20,6 +20,7 @@ from .grasp_search import REASON_KEYS, REASONS, Candidates, SearchConfig, search
 from .hand import HandConfig
 from .objective import ObjectiveConfig, objective
 from .oriented_points import OrientedPoints
+from .robot_search import RobotPlacement, RobotSearchConfig, search_robot
 from .voxel_model import VoxelConfig, VoxelModel, build_voxel_model
 
 __all__ = ["Grasp", "PlanResult", "PlanConfig", "plan", "score_candidates"]
@@ -41,6 +42,7 @@ class PlanConfig:
     hand: HandConfig = field(default_factory=HandConfig)
     search: SearchConfig = field(default_factory=SearchConfig)
     objective: ObjectiveConfig = field(default_factory=ObjectiveConfig)
+    robot: RobotSearchConfig = field(default_factory=RobotSearchConfig)
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,6 +82,7 @@ class Grasp:
     hand2obj: np.ndarray
     p1: int
     xi: float
+    placement: RobotPlacement | None = None
 
     @property
     def approach(self) -> np.ndarray:
@@ -108,6 +111,7 @@ class Grasp:
             "hand2obj": [r(row) for row in self.hand2obj],
             "p1_voxel": self.p1,
             "xi_rad": round(self.xi, 9),
+            **({"robot": self.placement.to_dict()} if self.placement is not None else {}),
         }
 
 
@@ -146,6 +150,7 @@ class PlanResult:
     n_candidates: int
     timings: dict
     config: PlanConfig
+    robot: dict | None = None
 
     @property
     def n_feasible(self) -> int:
@@ -156,6 +161,12 @@ class PlanResult:
         """One line saying why nothing is feasible ("" when something is)."""
         if self.grasps:
             return ""
+        if self.robot is not None and self.n_feasible:
+            st = self.robot
+            return (f"no grasp is reachable by the robot: {st['grasps_in']} best grasps x {st['base_poses']} base poses, "
+                    f"{st['pairs_out_of_reach']} pairs beyond the arm's reach, "
+                    f"{st['pairs_approach_out_of_arm_plane']} with the approach out of the arm's plane, {st['ik_solves']} IK solves failed"
+                    + (f" (closest: {st['closest_failure']})" if st['closest_failure'] else ""))
         parts = ", ".join(f"{k} {v}" for k, v in sorted(self.rejected.items(), key=lambda kv: -kv[1]))
         top = max(self.rejected.items(), key=lambda kv: kv[1])[0] if self.rejected else "none"
         code = {v: k for k, v in REASON_KEYS.items()}.get(top, 0)
@@ -185,6 +196,7 @@ class PlanResult:
             },
             "timings_s": {k: round(v, 6) for k, v in self.timings.items()},
             "config": dataclasses.asdict(self.config),
+            **({"robot": self.robot} if self.robot is not None else {}),
             "frames": "object frame: +z up (gravity -z), metres; hand frame: x approach, y closing (finger 1 -> 2), z = x cross y, origin midway between the pad surfaces",
         }
 
@@ -285,7 +297,8 @@ def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(),
     flat = F.ravel()
     finite = np.flatnonzero(np.isfinite(flat))
     ranked = finite[np.lexsort((finite, flat[finite]))]
-    order = _distinct(cand, ranked, K, int(top), model.voxel_size) if distinct else ranked[: max(0, int(top))]
+    n_keep = max(int(top), config.robot.prune) if config.robot.enabled else int(top)
+    order = _distinct(cand, ranked, K, n_keep, model.voxel_size) if distinct else ranked[: max(0, n_keep)]
     ps, ks = np.divmod(order, K)
     poses = cand.hand2obj(ps, ks)
     grasps = [
@@ -305,10 +318,21 @@ def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(),
         for rank, (p, k, pose) in enumerate(zip(ps, ks, poses), start=1)
     ]
     timings["score"] = time.perf_counter() - t2
+    robot_stats = None
+    if config.robot.enabled:
+        t3 = time.perf_counter()
+        rs = search_robot(grasps, config.robot, config.objective.weights(), top=int(top))
+        grasps = [
+            dataclasses.replace(grasps[i], rank=rank, F=float(F_i), placement=pl, hand2obj=pl.hand2obj,
+                                terms={**grasps[i].terms, "F3": pl.F3, "F4": pl.F4})
+            for rank, (i, F_i, pl) in enumerate(zip(rs.order, rs.F, rs.placements), start=1)
+        ]
+        robot_stats = rs.stats
+        timings["robot"] = time.perf_counter() - t3
     timings["total"] = time.perf_counter() - t0
     counts = {}
     codes, n = np.unique(reason, return_counts=True)
     for c, cnt in zip(codes, n):
         if c != 0:
             counts[REASON_KEYS[int(c)]] = int(cnt)
-    return PlanResult(tuple(grasps), model, cand, F, terms, counts, M * K, timings, config)
+    return PlanResult(tuple(grasps), model, cand, F, terms, counts, M * K, timings, config, robot_stats)
