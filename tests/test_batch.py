@@ -203,7 +203,7 @@ def ray_head():
 
 
 def test_ray_over_address_equals_local(ray_head, tmp_path):
-    """Per-object results identical between the engines (same seeds), evaluate and plan; the plan through the CLI."""
+    """Per-object evaluate results identical between the engines (same seeds)."""
     local = run_batch(EVAL_OBJECTS, EVAL, tmp_path / "local", engine="local")
     remote = run_batch(EVAL_OBJECTS, EVAL, tmp_path / "ray", engine="ray", address=ray_head)
     assert local["ok"] == remote["ok"] == 3 and remote["cluster_cpus"] == 2
@@ -214,28 +214,27 @@ def test_ray_over_address_equals_local(ray_head, tmp_path):
         assert b[k]["pid"] != os.getpid()  # ran on a Ray worker
     assert sum(r["result"]["voxgrasp"]["trials"] for r in a.values()) == local["grasps"] == remote["grasps"] > 0
 
-    run_batch(PLAN_OBJECTS, PLAN, tmp_path / "plan-local", engine="local")
-    code = main(["batch", "plan", *PLAN_OBJECTS, "--top", "5", "--out", str(tmp_path / "plan-ray"), "--address", ray_head, "--json"])
-    assert code == 0
-    a, b = _parts(tmp_path / "plan-local"), _parts(tmp_path / "plan-ray")
-    assert {k: deterministic(v) for k, v in a.items()} == {k: deterministic(v) for k, v in b.items()}
-    assert all(len(r["result"]["grasps"]) == 5 for r in b.values())
-    g = np.array(b["object:box"]["result"]["grasps"][0]["hand2obj"])
-    assert np.allclose(g[:3, :3].T @ g[:3, :3], np.eye(3), atol=1e-6)
 
-
-def test_ray_worker_death_is_retried_and_a_poisoned_input_recorded(ray_head, tmp_path, monkeypatch):
-    monkeypatch.setenv("VOXGRASP_BATCH_CRASH", "sphere")  # the worker running sphere's first attempt dies
+def test_cli_address_worker_death_and_poisoned_input(ray_head, tmp_path, monkeypatch):
+    """The CLI joins the head; a worker that dies is retried, a corrupt file recorded; plans equal the local engine's."""
     bad = _corrupt(tmp_path)
-    s = run_batch(["box", "sphere", str(bad), "bottle"], PLAN, tmp_path / "r", engine="ray", address=ray_head)
-    assert (s["ok"], s["failed"]) == (3, 1)
-    recs = _parts(tmp_path / "r")
+    objects = [*PLAN_OBJECTS, str(bad)]
+    monkeypatch.setenv("VOXGRASP_BATCH_CRASH", "sphere")  # the worker running sphere's first attempt dies
+    code = main(["batch", "plan", *objects, "--top", "5", "--out", str(tmp_path / "ray"), "--address", ray_head])
+    assert code == 0
+    s = json.loads((tmp_path / "ray" / "summary.json").read_text())
+    assert (s["engine"], s["ok"], s["failed"], s["retried"], s["cluster_cpus"]) == ("ray", 3, 1, 2, 2)
+    recs = _parts(tmp_path / "ray")
     sphere = recs["object:sphere"]
     assert sphere["status"] == "ok" and sphere["attempts"] == 2 and "worker died" in sphere["first_error"]
     assert recs[f"file:{bad.resolve()}"]["error_category"] == "invalid input"
-    monkeypatch.delenv("VOXGRASP_BATCH_CRASH")  # (it would end this very process)
-    local = run_batch(["sphere"], PLAN, tmp_path / "l", engine="local")
-    assert local["ok"] == 1 and deterministic(_parts(tmp_path / "l")["object:sphere"]) == deterministic(sphere)
+    monkeypatch.delenv("VOXGRASP_BATCH_CRASH")  # (the local engine would end this very process)
+    run_batch(objects, PLAN, tmp_path / "local", engine="local")
+    a = _parts(tmp_path / "local")
+    assert {k: deterministic(v) for k, v in a.items()} == {k: deterministic(v) for k, v in recs.items()}
+    assert all(len(recs[f"object:{o}"]["result"]["grasps"]) == 5 for o in PLAN_OBJECTS)
+    g = np.array(recs["object:box"]["result"]["grasps"][0]["hand2obj"])
+    assert np.allclose(g[:3, :3].T @ g[:3, :3], np.eye(3), atol=1e-6)
 
 
 @pytest.mark.slow
