@@ -329,3 +329,39 @@ def base_candidates(obj_xy: np.ndarray, config: BaseConfig, *, shoulder_offset: 
             base = shoulder - np.array([c * off[0] - s * off[1], s * off[0] + c * off[1]])
             out.append((base[0], base[1], yaw))
     return np.array(out)
+
+
+def example_room() -> OccupancyMap:
+    """The shipped example environment (``data/maps/room.yaml``), as built.
+
+    A 6 × 5 m room at 5 cm cells with walls; a desk 1.0 × 0.5 m at
+    x ∈ [3.6, 4.6], y ∈ [2.25, 2.75] (the object stands on it at (4.1, 2.5));
+    a partition wall at x ∈ [2.5, 2.7] from the north wall down to y = 1.5,
+    between the start (1.0, 4.0) and the desk: going round it makes the desk's
+    south side nearer than its north side, which is nearer as the crow flies.
+    """
+    res = 0.05
+    grid = np.zeros((100, 120), dtype=bool)  # rows: y from 0 to 5 m, cols: x from 0 to 6 m
+
+    def box(x0, x1, y0, y1):
+        grid[int(round(y0 / res)):int(round(y1 / res)), int(round(x0 / res)):int(round(x1 / res))] = True
+
+    box(0, 6, 0, 0.1)
+    box(0, 6, 4.9, 5)
+    box(0, 0.1, 0, 5)
+    box(5.9, 6, 0, 5)
+    box(3.6, 4.6, 2.25, 2.75)   # desk
+    box(2.5, 2.7, 1.5, 5)       # partition
+    return OccupancyMap(grid, res, np.array([0.0, 0.0]))
+
+
+#: Where the example room expects things: the robot's start pose and the object on the desk.
+EXAMPLE_ROOM_START = (1.0, 4.0, 0.0)
+EXAMPLE_ROOM_OBJECT = (4.1, 2.5, 0.0, 0.0)
+
+
+def example_room_path() -> str:
+    """Path of the shipped ``room.yaml``."""
+    from importlib import resources
+
+    return str(resources.files("voxgrasp") / "data" / "maps" / "room.yaml")

@@ -122,7 +122,63 @@ def _plan_config(args):
         except ValueError:
             raise VoxgraspError(f"--pad-shifts takes comma-separated metres, e.g. 0,0.0125,0.025; got {args.pad_shifts!r}") from None
         cfg = replace(cfg, search=replace(cfg.search, pad_shifts=shifts))
-    return cfg
+    return _robot_options(args, cfg)
+
+
+def _floats(text: str, n: int, what: str) -> tuple:
+    try:
+        v = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        v = ()
+    if len(v) != n or not np.isfinite(v).all():
+        raise VoxgraspError(f"{what} takes {n} comma-separated numbers, got {text!r}")
+    return v
+
+
+def _robot_options(args, cfg):
+    """--robot, --tool-frame, --map, --start, --object-pose, --f3 into the [robot] configuration."""
+    from dataclasses import replace
+
+    from .manipulability import F3Config
+
+    if not getattr(args, "robot", None):
+        for opt in ("map", "start", "object_pose", "f3", "tool_frame"):
+            if getattr(args, opt, None):
+                raise VoxgraspError(f"--{opt.replace('_', '-')} needs --robot (katana, katana-mobile or a URDF)")
+        return cfg
+    rc = cfg.robot
+    changes = {"name": args.robot}
+    if args.tool_frame:
+        changes["tool_frame"] = args.tool_frame
+    if args.robot.endswith(":mobile"):
+        changes["name"], changes["mobile"] = args.robot[: -len(":mobile")], True
+    if args.map:
+        changes["map"] = args.map
+    if args.start:
+        x, y, yaw = _floats(args.start, 3, "--start")
+        changes["start"] = (x, y, np.deg2rad(yaw))
+    if args.object_pose:
+        x, y, z, yaw = _floats(args.object_pose, 4, "--object-pose")
+        changes["object_pose"] = (x, y, z, np.deg2rad(yaw))
+    f3 = args.f3 or ("exists" if changes["name"] == "katana" else rc.f3.mode)
+    changes["f3"] = F3Config(mode=f3, accept=rc.f3.accept)
+    rc = replace(rc, **changes)
+    rc.robot_config()  # fail early on an unknown robot or a missing tool frame
+    return replace(cfg, robot=rc)
+
+
+def robot_options(s) -> None:
+    """The robot options of ``plan`` (issue: Robot)."""
+    g = s.add_argument_group("robot (F3 manipulability, F4 base motion)")
+    g.add_argument("--robot", help="katana (fixed on the desk, the paper's V.B), katana-mobile (on a mobile base), "
+                                   "or a URDF file (append :mobile to put it on the base; needs --tool-frame)")
+    g.add_argument("--tool-frame", help="with a URDF: the name of its tool frame (x axis = approach)")
+    g.add_argument("--map", help="environment map (ROS map_server YAML + PGM/PNG) for F4")
+    g.add_argument("--start", help="robot start pose x,y,yaw (m, m, degrees); default 0,0,0")
+    g.add_argument("--object-pose", help="object in the world x,y,z,yaw (m, m, m, degrees); default 0.2,0,0,0")
+    g.add_argument("--f3", choices=["paper", "lift", "exists"],
+                   help="F3: 1/sqrt(det(J J^T)) (paper, default on a mobile base), 1/manipulability along +z (lift), "
+                        "or only whether IK has an approximate solution (exists: the paper's V.B, default for katana)")
 
 
 def _grasp_table(result, n: int) -> str:
@@ -195,9 +251,29 @@ def cmd_plan(args) -> int:
         + ", ".join(f"{k} {v:,}" for k, v in sorted(result.rejected.items(), key=lambda kv: -kv[1])),
         f"time: {t['total'] * 1000:.1f} ms (voxelize {t['voxelize'] * 1000:.1f}, search {t['search'] * 1000:.1f}, score {t['score'] * 1000:.1f})",
         _grasp_table(result, args.top),
-    ] + [f"warning: {w}" for w in result.model.warnings] + ([f"wrote {', '.join(written)}"] if written else []))
+    ] + _robot_lines(result) + [f"warning: {w}" for w in result.model.warnings] + ([f"wrote {', '.join(written)}"] if written else []))
     _emit(args, human, result.to_dict())
     return 0
+
+
+def _robot_lines(result) -> list[str]:
+    """Robot part of the plan's report: search counts and the best grasp's base pose, joints and path."""
+    st = result.robot
+    if st is None or not result.grasps:
+        return []
+    g = result.grasps[0]
+    pl = g.placement
+    lines = [f"robot {st['robot']} ({st['joints']} joints): {st['grasps_in']} grasps x {st['base_poses']} base poses; "
+             f"{st['pairs_out_of_reach']} pairs out of reach, {st['pairs_approach_out_of_arm_plane']} out of the arm's plane; "
+             f"{st['ik_solves']} IK solves, {st['reachable_grasps']} grasps reachable; {result.timings['robot'] * 1000:.1f} ms",
+             f"best: F3 {pl.F3:.3f}, F4 {pl.F4:.3f}; base x {pl.base[0]:.3f} m, y {pl.base[1]:.3f} m, yaw {np.rad2deg(pl.base[2]):.1f} deg; "
+             f"IK {pl.ik_reason}",
+             "joints: " + ", ".join(f"{n} {v:+.3f}" for n, v in zip(pl.joint_names, pl.q))]
+    if pl.path is not None and len(pl.path) > 1:
+        length = float(np.linalg.norm(np.diff(pl.path, axis=0), axis=1).sum())
+        lines.append(f"base path: {len(pl.path)} waypoints, {length:.2f} m: "
+                     + " -> ".join(f"({x:.2f}, {y:.2f})" for x, y in pl.path))
+    return lines
 
 
 def _load_views(args):
@@ -474,11 +550,26 @@ def cmd_bench(args) -> int:
 
     from .progress import wants_progress
 
+    if getattr(args, "acquisition", False):
+        from .bench_acquisition import bench_acquisition
+        from .formats import atomic_write
+
+        text = bench_acquisition(repeat=args.repeat or 3, quick=args.quick, progress=wants_progress(quiet=args.quiet))
+        if args.out:
+            with atomic_write(args.out, "w") as fh:
+                fh.write(text)
+        print(text)
+        return 0
     if args.batch:
         from .bench_batch import write_batch_doc
 
         text = write_batch_doc(args.out, repeat=args.repeat or 3, n_objects=args.objects, progress=wants_progress(quiet=args.quiet))
         print(text)
+        return 0
+    if getattr(args, "scene", False):
+        from .bench_scene import write_scene_doc
+
+        print(write_scene_doc(args.out, n_objects=args.objects if args.objects != 40 else 15, progress=wants_progress(quiet=args.quiet)))
         return 0
     text = run_bench(repeat=args.repeat or 7, out=args.out, quick=args.quick, progress=wants_progress(quiet=args.quiet))
     print(text)
@@ -546,6 +637,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--html", help="write a self-contained interactive 3-D viewer (one HTML file)")
     s.add_argument("--json", action="store_true", help="machine-readable output on stdout")
     scene_options(s)
+    robot_options(s)
     s.set_defaults(func=cmd_plan)
 
     s = sub.add_parser("segment", help="depth images -> the object on the desk (oriented points) and the desk plane")
@@ -610,7 +702,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--repeat", type=int, help="runs per figure (the median is quoted; default 7, with --batch 3)")
     s.add_argument("--quick", action="store_true", help="fewer, smaller runs (for a smoke test)")
     s.add_argument("--batch", action="store_true", help="instead: batch evaluate on Ray (2 workers) against one process (minutes)")
-    s.add_argument("--objects", type=int, default=40, help="with --batch: how many YCB objects")
+    s.add_argument("--acquisition", action="store_true", help="instead: acquisition figures (rendered box, Middlebury temple; minutes)")
+    s.add_argument("--objects", type=int, default=40, help="with --batch: how many YCB objects (with --scene: default 15)")
+    s.add_argument("--scene", action="store_true", help="instead: scene figures (segmentation IoU, single-view grasps in physics; minutes)")
     s.add_argument("--out", help="write the tables (markdown) here")
     s.set_defaults(func=cmd_bench)
 
@@ -634,6 +728,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--config", help="TOML configuration file")
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
     s.set_defaults(func=cmd_batch)
+
+    from .cli_reconstruct import add_reconstruct_parser
+
+    add_reconstruct_parser(sub)
     return p
 
 

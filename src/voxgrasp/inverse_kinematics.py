@@ -143,7 +143,10 @@ def _error(pt, Rt, p, R, e):
     """Fill e (6,) with (p* − p, log(R* Rᵀ)); return (|e_p|², |e_r|²)."""
     for k in range(3):
         e[k] = pt[k] - p[k]
-    M = Rt @ R.T
+    M = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            M[i, j] = Rt[i, 0] * R[j, 0] + Rt[i, 1] * R[j, 1] + Rt[i, 2] * R[j, 2]
     c = (M[0, 0] + M[1, 1] + M[2, 2] - 1.0) * 0.5
     c = min(1.0, max(-1.0, c))
     th = np.arccos(c)

@@ -92,10 +92,10 @@ class RobotConfig:
 
 
 #: Named robots.  ``katana``: the arm fixed on the desk (the paper's §V.B);
-#: ``katana-mobile``: the same arm on a mobile base (x, y, yaw).
+#: ``katana-mobile``: the same arm on a mobile base (x, y, yaw), mounted 0.15 m ahead of the base centre.
 ROBOT_PRESETS: dict[str, RobotConfig] = {
     "katana": RobotConfig(mobile=False),
-    "katana-mobile": RobotConfig(mobile=True),
+    "katana-mobile": RobotConfig(mobile=True, mount_xyz=(0.15, 0.0, 0.0)),
 }
 
 

@@ -58,7 +58,8 @@ class RobotSearchConfig:
     mobile : bool
         With a URDF path: put it on the mobile base.
     mount_xyz, mount_yaw : tuple, float
-        The arm's base link in the mobile base frame (m, rad).
+        The arm's base link in the mobile base frame (m, rad); ``()`` keeps the robot's own
+        (the ``katana-mobile`` preset: 0.15 m ahead of the base centre, at the base's origin height).
     object_pose : tuple of 4 float
         ``obj2world`` as x, y, z (m), yaw (rad).  Default: 200 mm in front of the arm (§V.B).
     start : tuple of 3 float
@@ -77,7 +78,7 @@ class RobotSearchConfig:
     name: str = ""
     tool_frame: str = ""
     mobile: bool = False
-    mount_xyz: tuple = (0.0, 0.0, 0.0)
+    mount_xyz: tuple = ()
     mount_yaw: float = 0.0
     object_pose: tuple = (0.2, 0.0, 0.0, 0.0)
     start: tuple = (0.0, 0.0, 0.0)
@@ -91,6 +92,8 @@ class RobotSearchConfig:
     def __post_init__(self) -> None:
         for name, n in (("object_pose", 4), ("start", 3), ("mount_xyz", 3)):
             v = tuple(float(x) for x in getattr(self, name))
+            if name == "mount_xyz" and not v:
+                continue
             if len(v) != n or not all(map(math.isfinite, v)):
                 raise VoxgraspError(f"robot {name} must be {n} finite numbers")
             object.__setattr__(self, name, v)
@@ -107,6 +110,8 @@ class RobotSearchConfig:
             else robot_config(self.name + (":mobile" if self.mobile else ""), tool_frame=self.tool_frame or None)
         import dataclasses
 
+        if not self.mount_xyz:
+            return cfg
         return dataclasses.replace(cfg, mount_xyz=self.mount_xyz, mount_yaw=self.mount_yaw)
 
 
@@ -271,7 +276,7 @@ def search_robot(grasps: list, cfg: RobotSearchConfig, weights: dict, *, top: in
         bad = reachable & (off_plane > limit + 1e-6)
         n_plane = int(bad.sum())
         reachable &= ~bad
-    L = base12[:, None] + (w4 * f4[None, :] if w4 else 0.0)
+    L = base12[:, None] + w4 * f4[None, :]
     gi, bi = np.nonzero(reachable)
     order = np.lexsort((bi, gi, L[gi, bi]))
     active = np.ones(robot.nq, dtype=bool)
