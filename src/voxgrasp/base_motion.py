@@ -24,6 +24,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from .errors import VoxgraspError
@@ -213,28 +214,50 @@ class CostField:
         return length + self.yaw_weight * dyaw, p
 
 
-def _visible(a: np.ndarray, b: np.ndarray, blocked: np.ndarray, grid: OccupancyMap) -> bool:
-    """No blocked cell on the segment a→b (sampled at a quarter cell)."""
-    n = max(2, int(np.ceil(np.linalg.norm(b - a) / (0.25 * grid.resolution))) + 1)
-    t = np.linspace(0.0, 1.0, n)[:, None]
-    rc = grid.cell(a + t * (b - a))
-    ok = grid.inside(rc)
-    if not ok.all():
-        return False
-    return not blocked[rc[:, 0], rc[:, 1]].any()
+@numba.njit(cache=True)
+def _visible_nb(ax, ay, bx, by, blocked, x0, y0, res):
+    """No blocked cell on the segment a→b (world metres), sampled every quarter cell."""
+    h, w = blocked.shape
+    n = max(2, int(np.ceil(np.hypot(bx - ax, by - ay) / (0.25 * res))) + 1)
+    for k in range(n):
+        t = k / (n - 1)
+        c = int(np.floor((ax + t * (bx - ax) - x0) / res))
+        r = int(np.floor((ay + t * (by - ay) - y0) / res))
+        if r < 0 or r >= h or c < 0 or c >= w or blocked[r, c]:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _string_pull_nb(pts, blocked, x0, y0, res):
+    """Indices of the points kept by line-of-sight shortening (two passes)."""
+    n = pts.shape[0]
+    keep = [0]
+    i = 0
+    while i < n - 1:  # first pass: from each kept point, go along the path while the next is in sight
+        j = i + 1
+        while j + 1 < n and _visible_nb(pts[i, 0], pts[i, 1], pts[j + 1, 0], pts[j + 1, 1], blocked, x0, y0, res):
+            j += 1
+        keep.append(j)
+        i = j
+    out = [keep[0]]
+    i = 0
+    m = len(keep)
+    while i < m - 1:  # second pass over the few left: from each, the farthest in sight
+        j = m - 1
+        while j > i + 1 and not _visible_nb(pts[keep[i], 0], pts[keep[i], 1], pts[keep[j], 0], pts[keep[j], 1],
+                                            blocked, x0, y0, res):
+            j -= 1
+        out.append(keep[j])
+        i = j
+    return np.array(out)
 
 
 def _string_pull(pts: np.ndarray, blocked: np.ndarray, grid: OccupancyMap) -> np.ndarray:
-    """Line-of-sight shortening of a grid path: from each kept point, go as far along the path as is visible."""
-    out = [pts[0]]
-    i, n = 0, len(pts)
-    while i < n - 1:
-        j = i + 1
-        while j + 1 < n and _visible(pts[i], pts[j + 1], blocked, grid):
-            j += 1
-        out.append(pts[j])
-        i = j
-    return np.array(out)
+    """Line-of-sight shortening of a grid path (K, 2) → (K', 2)."""
+    idx = _string_pull_nb(np.ascontiguousarray(pts, dtype=np.float64), blocked, float(grid.origin[0]),
+                          float(grid.origin[1]), float(grid.resolution))
+    return pts[idx]
 
 
 def cost_field(grid: OccupancyMap, start: np.ndarray, *, base_radius: float = 0.25, yaw_weight: float = 0.0) -> CostField:

@@ -514,22 +514,32 @@ def cmd_demo(args) -> int:
     from .shape_error import PAPER_SHAPE_ERROR
     from .voxel_model import save_voxel_model
 
+    from .base_motion import EXAMPLE_ROOM_OBJECT, EXAMPLE_ROOM_START, example_room_path
+    from .figures import plot_base_plan
+    from .robot_search import RobotSearchConfig
+
     out = Path(args.out)
     cloud = make_object("box", seed=args.seed, shape_error=PAPER_SHAPE_ERROR)
-    config = PlanConfig()
+    # the Katana on its mobile base in the shipped room: start by the door, the box on the desk
+    config = PlanConfig(robot=RobotSearchConfig(name="katana-mobile", map=example_room_path(), start=EXAMPLE_ROOM_START,
+                                                object_pose=EXAMPLE_ROOM_OBJECT))
     result = plan(cloud, config, top=10)
     if not result.grasps:  # pragma: no cover - the built-in box always has grasps
         raise VoxgraspError(result.why_none())
     t1 = time.perf_counter()
-    files = [out / "grasps.png", out / "voxel_model.png", out / "view.html", out / "grasps.json", out / "voxel_model.npz"]
+    files = [out / "grasps.png", out / "voxel_model.png", out / "view.html", out / "grasps.json", out / "voxel_model.npz",
+             out / "base_plan.png"]
     plot_grasps(result, files[0], title="")
+    plot_base_plan(result, files[5])
     plot_voxel_model(result.model, files[1], cloud=cloud, title="the paper's box (120 x 30 x 60 mm) with the paper's shape error")
     from .viewer import write_viewer
 
     write_viewer(result, files[2], cloud=cloud, title="the paper's box with shape error")
     t_fig = time.perf_counter() - t1
     data = result.to_dict()
-    data["demo"] = {"object": "box", "shape_error": "paper (2.5 sigma = 5 mm, 10 deg, truncated)", "seed": args.seed, "figures_s": round(t_fig, 3)}
+    data["demo"] = {"object": "box", "shape_error": "paper (2.5 sigma = 5 mm, 10 deg, truncated)", "seed": args.seed, "figures_s": round(t_fig, 3),
+                    "robot": "katana-mobile", "map": "data/maps/room.yaml", "start": list(EXAMPLE_ROOM_START),
+                    "object_pose": list(EXAMPLE_ROOM_OBJECT)}
     with atomic_write(files[3], "w") as fh:
         json.dump(data, fh, indent=2)
     save_voxel_model(files[4], result.model)
@@ -539,6 +549,7 @@ def cmd_demo(args) -> int:
         f"{result.model.n_solid} solid voxels ({result.model.voxel_size * 1000:g} mm)",
         f"candidates: {result.n_candidates:,} evaluated, {result.n_feasible:,} feasible; planning {t['total'] * 1000:.1f} ms; figures {t_fig:.2f} s",
         _grasp_table(result, 10),
+    ] + _robot_lines(result) + [
         f"wrote {', '.join(str(f) for f in files)}",
     ])
     _emit(args, human, data)

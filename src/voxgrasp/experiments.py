@@ -12,6 +12,10 @@ markdown and CSV.
   the 80 mm opening.
 * ``table``: oriented points, voxels and planning time per object, beside the
   paper's Table I/II.
+* ``fig6``: the same object at different places before the fixed Katana
+  (§V.B: F3 as an IK-exists check, no F4) gets different best grasps.
+* ``room``: the Katana on its mobile base in the shipped room map: F4 sends
+  the base round the partition wall to the desk's nearer side.
 
 Every curve is computed without shape error and with the paper's shape
 error, over several seeds.
@@ -198,7 +202,98 @@ def experiment_table(repeat: int = 5, config: PlanConfig = PlanConfig(), *, prog
     return ExperimentResult("table", "\n".join(lines) + "\n", rows, {"max_time_ms": max(r["time_ms"] for r in rows)})
 
 
-EXPERIMENTS = {"fig7": experiment_fig7, "fig8": experiment_fig8, "fig5": experiment_fig5, "table": experiment_table}
+#: Fig. 6 / Fig. 10 right: object placements in front of the fixed Katana (x, y metres; the arm's base at the origin)
+FIG6_PLACEMENTS = {"bottle": ((0.40, 0.0), (0.0, 0.35), (0.30, -0.25)), "box": ((0.20, 0.0), (0.30, 0.0), (0.0, 0.35))}
+
+
+def _angle_deg(a, b) -> float:
+    return float(np.degrees(np.arccos(np.clip(np.dot(a, b), -1.0, 1.0))))
+
+
+def experiment_fig6(seed: int = 0, config: PlanConfig = PlanConfig(), *, progress: bool = False) -> ExperimentResult:
+    """Fig. 6 / 10 (right): the same object at different places before the fixed Katana gets different grasps.
+
+    The paper's §V.B setup: the arm fixed on the desk, F3 only asks whether an
+    approximate IK solution exists, no F4; the paper's shape error.
+    """
+    import dataclasses
+
+    from .manipulability import F3Config
+    from .robot_search import RobotSearchConfig
+
+    rows = []
+    runs = [(name, xy) for name, places in FIG6_PLACEMENTS.items() for xy in places]
+    for name, (x, y) in track(runs, "Fig. 6 placements", enabled=progress):
+        cfg = dataclasses.replace(config, robot=RobotSearchConfig(name="katana", f3=F3Config(mode="exists"), object_pose=(x, y, 0.0, 0.0)))
+        r = plan(make_object(name, seed=seed, shape_error=PAPER_SHAPE_ERROR), cfg, top=1)
+        g = r.grasps[0] if r.grasps else None
+        rows.append({
+            "object": name, "x_m": x, "y_m": y, "F": round(g.F, 4) if g else None,
+            "approach_obj": " ".join(f"{v:+.2f}" for v in g.approach) if g else "",
+            "centre_mm": " ".join(f"{v * 1000:.1f}" for v in g.hand2obj[:3, 3]) if g else "",
+            "ik": g.placement.ik_reason if g else r.why_none(),
+            "ik_solves": r.robot["ik_solves"], "time_ms": round(r.timings["total"] * 1000, 1),
+            "_approach": g.approach.copy() if g else None,
+        })
+    spread = {}
+    for name in FIG6_PLACEMENTS:
+        a = [r["_approach"] for r in rows if r["object"] == name and r["_approach"] is not None]
+        spread[name] = max((_angle_deg(u, v) for i, u in enumerate(a) for v in a[i + 1:]), default=0.0)
+    for r in rows:
+        del r["_approach"]
+    lines = ["# Fig. 6 — the same object at different positions before the robot", "",
+             "The fixed Katana 6M180 (the paper's §V.B: F3 only asks whether an approximate IK solution exists, no F4), "
+             f"the paper's shape error, seed {seed}. Approach in the object frame (the object is not turned).", "",
+             "| object | x [m] | y [m] | F | approach (object) | centre [mm] | IK | IK solves | time [ms] |",
+             "|---|---:|---:|---:|---|---|---|---:|---:|"]
+    for r in rows:
+        lines.append(f"| {r['object']} | {r['x_m']} | {r['y_m']} | {r['F']} | {r['approach_obj']} | {r['centre_mm']} | {r['ik']} | "
+                     f"{r['ik_solves']} | {r['time_ms']} |")
+    lines += ["", "Largest angle between the best approaches of one object over its placements: "
+              + ", ".join(f"{k} {v:.0f}°" for k, v in spread.items()) + "."]
+    return ExperimentResult("fig6", "\n".join(lines) + "\n", rows, {"approach_spread_deg": spread})
+
+
+def experiment_room(seed: int = 0, config: PlanConfig = PlanConfig(), *, progress: bool = False) -> ExperimentResult:
+    """The shipped room: the Katana on its mobile base; where the base stops with F4 on the map, without it,
+    and with an empty map (§IV.F)."""
+    import dataclasses
+
+    from .base_motion import EXAMPLE_ROOM_OBJECT, EXAMPLE_ROOM_START, example_room_path
+    from .objective import ObjectiveConfig
+    from .robot_search import RobotSearchConfig
+
+    cloud = make_object("box", seed=seed, shape_error=PAPER_SHAPE_ERROR)
+    rows = []
+    cases = [("room map, F4 on", example_room_path(), config.objective.w4 or 0.1),
+             ("room map, F4 off (w4 = 0)", example_room_path(), 0.0),
+             ("empty map, F4 on", "", config.objective.w4 or 0.1)]
+    for label, mp, w4 in track(cases, "room", enabled=progress):
+        cfg = dataclasses.replace(config, objective=dataclasses.replace(config.objective, w4=w4),
+                                  robot=RobotSearchConfig(name="katana-mobile", map=mp, start=EXAMPLE_ROOM_START,
+                                                          object_pose=EXAMPLE_ROOM_OBJECT))
+        r = plan(cloud, cfg, top=1)
+        g = r.grasps[0]
+        pl = g.placement
+        plen = float(np.linalg.norm(np.diff(pl.path, axis=0), axis=1).sum()) if pl.path is not None else 0.0
+        rows.append({"case": label, "F": round(g.F, 4), "F3": round(pl.F3, 4), "F4": round(pl.F4, 4),
+                     "base_x_m": round(float(pl.base[0]), 3), "base_y_m": round(float(pl.base[1]), 3),
+                     "base_yaw_deg": round(float(np.degrees(pl.base[2])), 1), "side": "south" if pl.base[1] < EXAMPLE_ROOM_OBJECT[1] else "north",
+                     "path_m": round(plen, 3), "waypoints": 0 if pl.path is None else len(pl.path),
+                     "ik_solves": r.robot["ik_solves"], "time_ms": round(r.timings["total"] * 1000, 1)})
+    lines = ["# The example room — F4 moves the base", "",
+             f"Katana on its mobile base, start {EXAMPLE_ROOM_START[:2]} m, the paper's box on the desk at "
+             f"{EXAMPLE_ROOM_OBJECT[:2]} m; a partition wall between start and desk (`data/maps/room.yaml`).", "",
+             "| case | F | F3 | F4 | base x [m] | base y [m] | yaw [°] | desk side | path [m] | waypoints | IK solves | time [ms] |",
+             "|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
+    for r in rows:
+        lines.append(f"| {r['case']} | {r['F']} | {r['F3']} | {r['F4']} | {r['base_x_m']} | {r['base_y_m']} | {r['base_yaw_deg']} | "
+                     f"{r['side']} | {r['path_m']} | {r['waypoints']} | {r['ik_solves']} | {r['time_ms']} |")
+    return ExperimentResult("room", "\n".join(lines) + "\n", rows, {"sides": [r["side"] for r in rows]})
+
+
+EXPERIMENTS = {"fig7": experiment_fig7, "fig8": experiment_fig8, "fig5": experiment_fig5, "table": experiment_table,
+               "fig6": experiment_fig6, "room": experiment_room}
 
 
 def run_experiment(name: str, *, progress: bool = False) -> ExperimentResult:

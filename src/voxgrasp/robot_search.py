@@ -83,7 +83,7 @@ class RobotSearchConfig:
     object_pose: tuple = (0.2, 0.0, 0.0, 0.0)
     start: tuple = (0.0, 0.0, 0.0)
     map: str = ""
-    prune: int = 12
+    prune: int = 48
     tries_per_ring: int = 3
     ik: IKConfig = field(default_factory=lambda: IKConfig(restarts=1, max_iterations=40))
     f3: F3Config = field(default_factory=F3Config)
@@ -208,9 +208,13 @@ def _bases(robot: Robot, cfg: RobotSearchConfig, obj2world: np.ndarray):
     if cfg.map:
         grid = read_map(cfg.map)
     else:
+        # an empty map over everything, its cells aligned on the start (so that moving start and object
+        # together moves the whole plan with them)
         pts = np.vstack([etas[:, :2], start[None, :2], obj_xy[None]])
-        pad = max(cfg.base.radii) + cfg.base.base_radius + 0.5
-        grid = empty_map(pts[:, 0].min() - pad, pts[:, 0].max() + pad, pts[:, 1].min() - pad, pts[:, 1].max() + pad, 0.05)
+        pad, res = max(cfg.base.radii) + cfg.base.base_radius + 0.5, 0.05
+        lo = start[:2] - np.ceil((start[:2] - pts.min(axis=0) + pad) / res) * res
+        hi = start[:2] + np.ceil((pts.max(axis=0) - start[:2] + pad) / res) * res
+        grid = empty_map(lo[0], hi[0], lo[1], hi[1], res)
     field_ = cost_field(grid, start, base_radius=cfg.base.base_radius, yaw_weight=cfg.base.yaw_weight)
     f4 = field_.f4(etas)
     keep = np.isfinite(f4)
@@ -328,24 +332,18 @@ def search_robot(grasps: list, cfg: RobotSearchConfig, weights: dict, *, top: in
         arm_seed[key[1]] = res.q[robot.n_base:]
         F3 = f3_value(robot.jacobian(res.q), True, cfg.f3.mode)
         if b not in f4_exact:
-            f4_exact[b] = field_.path_f4(eta)[0] if field_ is not None else 0.0
-        F = base12[g] + (w4 * f4_exact[b] if w4 else 0.0) + (w3 * F3 if w3 else 0.0)
+            f4_exact[b] = field_.path_f4(eta) if field_ is not None else (0.0, None)
+        F = base12[g] + (w4 * f4_exact[b][0] if w4 else 0.0) + (w3 * F3 if w3 else 0.0)
         if not np.isfinite(F):
             continue
         if g not in best or F < best[g][0]:
             T_obj = grasps[g].hand2obj @ _FLIP if swapped else grasps[g].hand2obj
-            best[g] = (F, RobotPlacement(base=eta.copy(), q=res.q.copy(), F3=F3, F4=float(f4_exact[b]),
+            best[g] = (F, RobotPlacement(base=eta.copy(), q=res.q.copy(), F3=F3, F4=float(f4_exact[b][0]),
                                          position_error=res.position_error, orientation_error=res.orientation_error,
                                          ik_reason=res.reason, hand2obj=T_obj, hand2world=h2w, swapped=swapped,
-                                         path=None, joint_names=robot.joint_names))
+                                         path=f4_exact[b][1], joint_names=robot.joint_names))
     ranked = sorted(best, key=lambda k: (best[k][0], k))[:top]
-    placements = []
-    for k in ranked:
-        pl = best[k][1]
-        if field_ is not None:
-            _, path = field_.path_f4(pl.base)
-            pl = RobotPlacement(**{**pl.__dict__, "path": path})
-        placements.append(pl)
+    placements = [best[k][1] for k in ranked]
     stats = {
         "robot": cfg.name,
         "joints": robot.nq,

@@ -1,0 +1,145 @@
+"""The full search of eq. 1 with the robot: F3/F4 in the plan, Fig. 6 behaviour, the room map, bad input."""
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+from voxgrasp import make_object
+from voxgrasp.base_motion import EXAMPLE_ROOM_OBJECT, EXAMPLE_ROOM_START, example_room_path
+from voxgrasp.cli import main
+from voxgrasp.errors import VoxgraspError
+from voxgrasp.manipulability import F3Config
+from voxgrasp.objective import ObjectiveConfig
+from voxgrasp.planner import PlanConfig, plan
+from voxgrasp.robot import load_robot
+from voxgrasp.robot_search import RobotSearchConfig, object_pose
+from voxgrasp.shape_error import PAPER_SHAPE_ERROR
+
+
+@pytest.fixture(scope="module")
+def box():
+    return make_object("box", seed=0, shape_error=PAPER_SHAPE_ERROR)
+
+
+def _plan(cloud, top=3, w4=0.1, **robot):
+    return plan(cloud, PlanConfig(objective=ObjectiveConfig(w4=w4), robot=RobotSearchConfig(**robot)), top=top)
+
+
+def test_paper_v_b_setup_box_200mm_in_front(box):
+    r = _plan(box, name="katana", f3=F3Config(mode="exists"), object_pose=(0.2, 0.0, 0.0, 0.0))
+    g = r.grasps[0]
+    assert g.terms["F3"] == 0.0 and g.terms["F4"] == 0.0
+    assert g.F == pytest.approx(g.terms["F1"] + 0.1 * g.terms["F2"])
+    # the IK solution really puts the hand on the grasp (within the approximate tolerances)
+    robot = load_robot("katana")
+    T = robot.hand_pose(g.placement.q)
+    want = object_pose(0.2, 0, 0, 0) @ g.hand2obj
+    assert np.linalg.norm(T[:3, 3] - want[:3, 3]) <= 3e-3
+    assert T[:3, 0] @ want[:3, 0] >= math.cos(0.26)
+    assert np.all(g.placement.q >= robot.lower) and np.all(g.placement.q <= robot.upper)
+    assert r.robot["ik_solves"] >= 1
+
+
+def test_fig6_placements_give_different_grasps():
+    """Fig. 6 / 10: the bottle at different places before the fixed arm: approaches differ by > 30 degrees."""
+    bottle = make_object("bottle", seed=0, shape_error=PAPER_SHAPE_ERROR)
+    approaches = []
+    for xy in [(0.40, 0.0), (0.0, 0.35)]:
+        r = _plan(bottle, top=1, name="katana", f3=F3Config(mode="exists"), object_pose=(*xy, 0.0, 0.0))
+        assert r.grasps, r.why_none()
+        approaches.append(r.grasps[0].approach)
+    assert math.degrees(math.acos(np.clip(approaches[0] @ approaches[1], -1, 1))) > 30
+
+
+def test_out_of_reach_everywhere_is_reported(box):
+    r = _plan(box, name="katana", f3=F3Config(mode="exists"), object_pose=(1.5, 0.0, 0.0, 0.0))
+    assert not r.grasps
+    assert "no grasp is reachable" in r.why_none() and "beyond the arm's reach" in r.why_none()
+
+
+def test_mobile_base_paper_f3_and_straight_f4(box):
+    r = _plan(box, name="katana-mobile", object_pose=(1.2, 0.4, 0.0, 0.3), start=(0.0, 0.0, 0.0))
+    g = r.grasps[0]
+    pl = g.placement
+    assert np.isfinite(pl.F3) and pl.F3 > 0
+    # empty map: F4 is the straight distance from the start to the chosen base pose
+    assert pl.F4 == pytest.approx(np.hypot(*pl.base[:2]), rel=1e-9)
+    assert g.F == pytest.approx(g.terms["F1"] + 0.1 * g.terms["F2"] + 0.05 * pl.F3 + 0.1 * pl.F4)
+    robot = load_robot("katana-mobile")
+    J = robot.jacobian(pl.q)
+    assert J.shape == (6, 8)
+    assert pl.F3 == pytest.approx(1 / math.sqrt(np.linalg.det(J @ J.T)))
+    np.testing.assert_allclose(pl.q[:3], pl.base)
+    # ranking: F ascending
+    assert [x.F for x in r.grasps] == sorted(x.F for x in r.grasps)
+
+
+def test_moving_the_robot_and_object_together_changes_nothing(box):
+    a = _plan(box, top=1, name="katana-mobile", object_pose=(1.0, 0.0, 0.0, 0.0), start=(0.0, 0.0, 0.0))
+    b = _plan(box, top=1, name="katana-mobile", object_pose=(3.0, -2.0, 0.0, 0.0), start=(2.0, -2.0, 0.0))
+    ga, gb = a.grasps[0], b.grasps[0]
+    np.testing.assert_allclose(ga.hand2obj, gb.hand2obj, atol=1e-9)
+    assert ga.F == pytest.approx(gb.F, abs=1e-6)
+    np.testing.assert_allclose(ga.placement.base[:2] - [0.0, 0.0], gb.placement.base[:2] - [2.0, -2.0], atol=1e-6)
+
+
+def test_f4_on_the_room_map_changes_the_base_pose(box):
+    common = dict(name="katana-mobile", start=EXAMPLE_ROOM_START, object_pose=EXAMPLE_ROOM_OBJECT)
+    on_map = _plan(box, top=1, map=example_room_path(), **common).grasps[0].placement
+    no_f4 = _plan(box, top=1, w4=0.0, map=example_room_path(), **common).grasps[0].placement
+    empty = _plan(box, top=1, **common).grasps[0].placement
+    oy = EXAMPLE_ROOM_OBJECT[1]
+    assert on_map.base[1] < oy  # round the partition: the desk's south side is nearer by path
+    assert empty.base[1] > oy  # as the crow flies the north side is nearer
+    assert not np.allclose(on_map.base, no_f4.base)
+    assert on_map.path is not None and on_map.path[:, 1].min() < 1.5  # the path goes round the wall's end
+    assert on_map.F4 > np.hypot(*(on_map.base[:2] - EXAMPLE_ROOM_START[:2]))
+
+
+def test_start_inside_an_obstacle(box):
+    with pytest.raises(VoxgraspError, match="inside an obstacle"):
+        _plan(box, name="katana-mobile", map=example_room_path(), start=(2.6, 3.0, 0.0), object_pose=EXAMPLE_ROOM_OBJECT)
+
+
+def test_paper_f3_on_the_fixed_arm_is_refused(box):
+    with pytest.raises(VoxgraspError, match="at least 6 joints"):
+        _plan(box, name="katana", f3=F3Config(mode="paper"))
+
+
+def test_lift_variant_runs_on_the_fixed_arm(box):
+    r = _plan(box, top=1, name="katana", f3=F3Config(mode="lift"))
+    assert r.grasps and 0 < r.grasps[0].terms["F3"] < math.inf
+
+
+def test_cli_plan_with_robot_json(tmp_path, capsys):
+    out = tmp_path / "g.json"
+    rc = main(["plan", "--object", "box", "--robot", "katana-mobile", "--map", example_room_path(),
+               "--start", "1,4,0", "--object-pose", "4.1,2.5,0,0", "--top", "2", "--out", str(out)])
+    assert rc == 0
+    data = json.loads(out.read_text())
+    g = data["grasps"][0]
+    for key in ("base_pose", "q_rad_or_m", "F3", "F4", "ik_position_error_m", "ik_orientation_error_rad", "base_path_m"):
+        assert key in g["robot"]
+    assert data["robot"]["ik_solves"] >= 1
+    assert set(g["terms"]) == {"F1", "F2", "F3", "F4"}
+
+
+@pytest.mark.parametrize("argv,match", [
+    (["--robot", "nosuch"], "not a preset"),
+    (["--map", "x.yaml"], "needs --robot"),
+    (["--robot", "katana", "--object-pose", "1,2"], "--object-pose takes 4"),
+    (["--robot", "katana", "--object-pose", "1.5,0,0,0"], "no grasp is reachable"),
+    (["--robot", "katana-mobile", "--map", "/nonexistent/map.yaml"], "no such map"),
+    (["--robot", "katana-mobile", "--map", "@ROOM", "--start", "2.6,3,0", "--object-pose", "4.1,2.5,0,0"], "inside an obstacle"),
+])
+def test_cli_bad_robot_input(tmp_path, capsys, argv, match):
+    argv = [a.replace("@ROOM", example_room_path()) for a in argv]
+    out = tmp_path / "g.json"
+    rc = main(["plan", "--object", "box", "--out", str(out)] + argv)
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert match in err and "Traceback" not in err
+    assert not out.exists()
