@@ -6,7 +6,7 @@ from scipy.spatial.transform import Rotation
 
 from voxgrasp.depth import View, depth_to_cloud, load_view
 from voxgrasp.objects import paper_mesh
-from voxgrasp.partial_view import complete_cloud, partial_view_model
+from voxgrasp.partial_view import CompletionConfig, complete_cloud, partial_view_model
 from voxgrasp.planner import plan
 from voxgrasp.scene import SceneConfig, hand_boxes, hand_lowest_point, plan_scene
 from voxgrasp.scene_render import Scene, SceneObject, default_camera, desk_scene, look_at, orbit_cameras, render_view, render_views, write_scene
@@ -62,15 +62,27 @@ def test_carved_solid_holds_the_object_and_stays_near_it(rendered):
     sc, (rv,) = rendered
     view = rv.view()
     seg = segment(depth_to_cloud(view), viewpoints=[rv.camera.centre])
-    comp = complete_cloud(seg.object, [view], seg.obj2world, 0.005)
-    assert comp.n_hypothesised_voxels > 0
-    # the box (30 x 120 x 60 mm lying on its largest face) in the world: its local frame is obj2world of the scene
-    world = comp.solid_index * 0.005 @ seg.obj2world[:3, :3].T + seg.obj2world[:3, 3]
     T = sc.objects[0].obj2world
-    local = (world - T[:3, 3]) @ T[:3, :3]
     half = np.abs(sc.objects[0].vertices).max(axis=0)[:2]
+    tol = 0.005 * np.sqrt(3) / 2 + 0.001
+    # the box (120 x 60 mm footprint, 30 mm high, its top seen): without the shadow extension the solid is tight
+    comp = complete_cloud(seg.object, [view], seg.obj2world, 0.005, CompletionConfig(occluded_extension=0.0))
+    assert comp.n_hypothesised_voxels > 0
+    world = comp.solid_index * 0.005 @ seg.obj2world[:3, :3].T + seg.obj2world[:3, 3]
+    local = (world - T[:3, 3]) @ T[:3, :3]
     outside = np.maximum(np.abs(local[:, :2]) - half, 0).max(axis=1)
-    assert outside.max() <= 0.005 * np.sqrt(3) / 2 + 0.001  # no solid voxel centre farther out than half a diagonal
+    assert outside.max() <= tol  # no solid voxel centre farther out than half a diagonal
+    # with it (the default), the solid grows only into the camera's shadow, and at most by the extension
+    ext = CompletionConfig().occluded_extension
+    wide = complete_cloud(seg.object, [view], seg.obj2world, 0.005)
+    world_w = wide.solid_index * 0.005 @ seg.obj2world[:3, :3].T + seg.obj2world[:3, 3]
+    local_w = (world_w - T[:3, 3]) @ T[:3, :3]
+    excess = np.maximum(np.abs(local_w[:, :2]) - half, 0)
+    far = np.linalg.norm(excess, axis=1) > tol
+    assert np.linalg.norm(excess, axis=1).max() <= ext + tol
+    away = (T[:3, 3] - rv.camera.centre) @ T[:3, :3]
+    assert (np.sign(local_w[far, :2]) * excess[far] @ away[:2] > 0).all()  # beyond the box only away from the camera
+    assert len(world_w) >= len(world)
     # and the solid covers the box: voxels of a grid inside the box have a solid voxel within one edge
     gx, gy, gz = np.meshgrid(*[np.arange(-h + 0.0025, h, 0.005) for h in half], np.arange(0.005, 0.03, 0.005), indexing="ij")
     inside = np.column_stack([gx.ravel(), gy.ravel(), gz.ravel()]) @ T[:3, :3].T + T[:3, 3]

@@ -80,7 +80,7 @@ def test_segment_picks_largest_or_near_and_frames_it_on_the_plane(seed):
 
 def test_no_plane_nothing_on_it_and_near_far():
     rng = np.random.default_rng(0)
-    blob = OrientedPoints(rng.uniform(-0.2, 0.2, (5000, 3)), rng.normal(size=(5000, 3)))
+    blob = OrientedPoints(rng.uniform(-0.2, 0.2, (2000, 3)), rng.normal(size=(2000, 3)))
     with pytest.raises(VoxgraspError, match="no support plane found"):
         segment(blob)
     cloud, _, truth, T = _desk_scene(1, outliers=0.0, objects=())

@@ -154,6 +154,16 @@ def bench_coulomb(judge) -> str:
                     f"within 20 % ({'met' if abs(err) <= 0.2 else 'NOT met'})"]])
 
 
+def _scene_quick(progress: bool) -> str:
+    """The quick scene table (four rendered scenes), or why it is missing."""
+    try:
+        from .bench_scene import run_scene_bench
+
+        return run_scene_bench(quick=True, progress=progress)
+    except ImportError as exc:  # pragma: no cover - pybullet / scikit-learn not installed
+        return f"(skipped: {exc})"
+
+
 def run_bench(*, repeat: int = 7, out: str | os.PathLike | None = None, quick: bool = False, progress: bool = False) -> str:
     """Run all benchmarks; return the markdown text and write it to ``out``."""
     threads = {k: os.environ.get(k, "unset") for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
@@ -184,6 +194,10 @@ def run_bench(*, repeat: int = 7, out: str | os.PathLike | None = None, quick: b
         "## Physics judge speed (issue: Judge; one core, MuJoCo)",
         "",
         bench_judge(repeat),
+        "",
+        "## Scene: segmentation of rendered desks (issue: Scene; the full figures: `voxgrasp bench --scene`)",
+        "",
+        _scene_quick(progress),
         "",
     ]
     text = "\n".join(head)

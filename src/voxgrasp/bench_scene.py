@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+import zlib
 
 import numpy as np
 
@@ -34,7 +35,7 @@ from .grasp_search import SearchConfig
 from .planner import PlanConfig, plan
 from .progress import track
 
-__all__ = ["mesh_for", "scene_for", "bench_segmentation", "bench_single_view", "scene_bench_markdown", "run_scene_bench"]
+__all__ = ["mesh_for", "scene_for", "bench_segmentation", "bench_single_view", "scene_bench_markdown", "run_scene_bench", "write_scene_doc"]
 
 BUILTIN = ("box", "sphere", "ellipsoid", "cylinders", "bottle")
 SHIFTED = PlanConfig(search=SearchConfig(pad_shifts=(0.0, 0.0125, 0.025)))
@@ -126,9 +127,9 @@ def bench_single_view(names, *, top_k: int = 5, config: PlanConfig = SHIFTED, pr
     full_cfg = dataclasses.replace(config, search=dataclasses.replace(config.search, support_z=0.0, support_margin=0.005))
     methods = ("single view", "single view, no completion", "full cloud")
     rows, stats = [], {m: {"top1": 0, "topk": 0.0, "none": 0, "below": 0, "poses": 0, "fail": {}} for m in methods}
-    for i, name in enumerate(track(list(names), "single-view grasps (plan + judge)", enabled=progress)):
+    for name in track(list(names), "single-view grasps (plan + judge)", enabled=progress):
         po = mesh_for(name)
-        sc = scene_for(name, "cylinders", seed=i)
+        sc = scene_for(name, "cylinders", seed=zlib.crc32(name.encode()) % 1000)  # a scene per object, whatever the list
         true2world = sc.objects[0].obj2world
         world2true = np.linalg.inv(true2world)
         centre = true2world[:3, 3] + [0.0, 0.0, 0.03]
@@ -140,7 +141,7 @@ def bench_single_view(names, *, top_k: int = 5, config: PlanConfig = SHIFTED, pr
             t0 = time.perf_counter()
             try:
                 if m == "full cloud":
-                    res = plan(observed_cloud(po, seed=i), full_cfg, top=top_k)
+                    res = plan(observed_cloud(po, seed=0), full_cfg, top=top_k)
                     poses = [(g.hand2obj, g.width) for g in res.grasps]
                 else:
                     sp = plan_scene([view], config, SceneConfig(complete=(m == "single view")), near=centre, top=top_k)
@@ -216,3 +217,24 @@ def run_scene_bench(*, n_objects: int = 15, n_scenes: int = 12, quick: bool = Fa
     ycb_pairs = [(n, "cylinders") for n in pick[: n_scenes - len(pairs)]]
     seg = bench_segmentation(pairs + ycb_pairs, progress=progress)
     return scene_bench_markdown(seg, bench_single_view(pick, progress=progress))
+
+
+def write_scene_doc(out=None, *, n_objects: int = 15, n_scenes: int = 12, progress: bool = False) -> str:
+    """Run the scene figures; write them (with the reproducing command) to ``out`` when given; return the markdown."""
+    import platform
+    from pathlib import Path
+
+    from . import __version__
+    from .formats import atomic_write
+
+    t0 = time.perf_counter()
+    body = run_scene_bench(n_objects=n_objects, n_scenes=n_scenes, progress=progress)
+    text = "\n".join([
+        "# Scene benchmarks (issue: Scene)", "",
+        f"voxgrasp {__version__}, Python {platform.python_version()}, numpy {np.__version__}; "
+        f"wall time {time.perf_counter() - t0:.0f} s. Reproduce: `voxgrasp bench --scene --objects {n_objects} --out docs/scene-bench.md`.", "",
+        body])
+    if out:
+        with atomic_write(Path(out), "w") as fh:
+            fh.write(text)
+    return text

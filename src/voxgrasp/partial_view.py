@@ -13,7 +13,10 @@ On the voxel lattice of the object frame (plane z = 0, +z up; see
 * it is above the desk (centre higher than half a voxel) and no higher than
   the highest observed point of the object,
 * its centre lies inside the object's *footprint*: the convex hull, in the
-  plane, of the observed points (plus half a voxel), and
+  plane, of the observed points and of the same points moved
+  ``occluded_extension`` (12 mm) away from each camera (plus half a voxel) —
+  the far side of a bulging object (a fruit, a lying bottle) reaches beyond
+  the outline the camera saw — and
 * no camera saw through it: in every view, the voxel lies no nearer than the
   observed surface (depth measured at its pixel, the minimum over the pixels
   its extent covers, less half a voxel diagonal).  A pixel without a
@@ -79,12 +82,19 @@ class CompletionConfig:
         The footprint hull is grown by this many voxel edges.
     normal_sigma : float
         Gaussian smoothing of the solid for the hypothesised normals, voxel edges.
+    occluded_extension : float
+        The footprint also covers the observed outline moved this far away from
+        each camera (in the plane), metres: room for a far side that bulges
+        beyond the visible outline (a sphere of radius r seen from elevation e
+        hides ``r (1 - sin e)``: 12 mm for r = 40 mm at 45°).  What a camera
+        saw to be free is carved away again.
     """
 
     seen_distance: float = 1.5
     points_per_voxel: int = 4
     footprint_margin: float = 0.5
     normal_sigma: float = 1.0
+    occluded_extension: float = 0.012
 
 
 @dataclass(frozen=True, eq=False)
@@ -154,13 +164,24 @@ def carve_solid(observed: OrientedPoints, views: list[View], obj2world: np.ndarr
     if k_top < 1:
         raise VoxgraspError("the observed object is flat on the plane: nothing to grasp")
     xy = p[:, :2]
-    lo = np.floor(xy.min(axis=0) / v + 0.5).astype(np.int64) - 1
-    hi = np.floor(xy.max(axis=0) / v + 0.5).astype(np.int64) + 1
+    # the footprint may reach beyond the visible outline into each camera's shadow (the far side of a
+    # bulging object is hidden below its outline): add the outline moved away from every camera
+    w2o = np.linalg.inv(obj2world)
+    hull_pts = [xy]
+    centroid = p.mean(axis=0)
+    for view in views:
+        c = w2o[:3, :3] @ view.camera.centre + w2o[:3, 3]
+        away = (centroid - c)[:2]
+        if config.occluded_extension > 0 and np.linalg.norm(away) > 1e-9:
+            hull_pts.append(xy + config.occluded_extension * away / np.linalg.norm(away))
+    xy_ext = np.concatenate(hull_pts)
+    lo = np.floor(xy_ext.min(axis=0) / v + 0.5).astype(np.int64) - 1
+    hi = np.floor(xy_ext.max(axis=0) / v + 0.5).astype(np.int64) + 1
     I, J = np.meshgrid(np.arange(lo[0], hi[0] + 1), np.arange(lo[1], hi[1] + 1), indexing="ij")
     cols = np.column_stack([I.ravel(), J.ravel()])
     cxy = cols * v
     try:
-        hull = ConvexHull(xy)
+        hull = ConvexHull(xy_ext)
         # inside the hull grown by the margin: every facet's signed distance at most the margin
         inside = (cxy @ hull.equations[:, :2].T + hull.equations[:, 2]).max(axis=1) <= config.footprint_margin * v
     except Exception:  # degenerate (collinear) footprint: the columns holding points
