@@ -33,7 +33,8 @@ class StreamConfig:
     Attributes
     ----------
     box_size : (float, float, float)
-        Box extents along x, y, z, metres (default 60 x 80 x 100 mm: hand size).
+        Box extents along x, y, z, metres (default 60 x 90 x 100 mm: hand size; only the
+        60 mm faces fit the 80 mm opening, so the best grasp is well defined).
     n_views : int
         Cameras on the ring.
     width, height : int
@@ -51,12 +52,12 @@ class StreamConfig:
     seed : int
     """
 
-    box_size: tuple = (0.060, 0.080, 0.100)
+    box_size: tuple = (0.060, 0.090, 0.100)
     n_views: int = 24
     width: int = 640
     height: int = 480
     fov_deg: float = 45.0
-    distance: float = 0.32
+    distance: float = 0.28
     elevation_deg: float | tuple = 35.0
     table_size: float = 0.40
     texture_px: int = 1024
@@ -196,8 +197,9 @@ def render_stream(out_dir: str | os.PathLike, config: StreamConfig = StreamConfi
     -------
     RenderedStream
     """
-    import pybullet as pb
     from PIL import Image
+
+    import pybullet as pb
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -225,7 +227,10 @@ def render_stream(out_dir: str | os.PathLike, config: StreamConfig = StreamConfi
     try:
         with tempfile.TemporaryDirectory(prefix="voxgrasp-render-") as tmp:
             tmp = Path(tmp)
-            Image.fromarray(noise_texture(config.texture_px, rng, octaves=(16, 32, 64, 128, 256))).save(tmp / "box.png")
+            # finest texture detail about 2 image pixels at the nearest face, whatever the resolution
+            fine = 2 ** int(np.clip(np.round(np.log2(256 * config.height / 480)), 4, 10))
+            octaves = tuple(fine // 2 ** k for k in range(4, -1, -1))
+            Image.fromarray(noise_texture(config.texture_px, rng, octaves=octaves)).save(tmp / "box.png")
             _box_obj(size, tmp / "box.obj")
             vis = pb.createVisualShape(pb.GEOM_MESH, fileName=str(tmp / "box.obj"), meshScale=[1, 1, 1], physicsClientId=cid)
             body = pb.createMultiBody(baseMass=0, baseVisualShapeIndex=vis, physicsClientId=cid)
