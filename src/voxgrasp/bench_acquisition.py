@@ -34,6 +34,7 @@ __all__ = [
     "TEMPLE_BBOX",
     "TEMPLE_UP",
     "compare_best",
+    "render_config",
     "rendered_figures",
     "temple_figures",
     "bench_acquisition",
@@ -42,6 +43,16 @@ __all__ = [
 TEMPLE_DIR = Path(os.environ.get("VOXGRASP_TEMPLE", "/work/shared/data/templeSparseRing"))
 TEMPLE_BBOX = (np.array([-0.073568, 0.021728, -0.012445]), np.array([0.028855, 0.181892, 0.062736]))
 TEMPLE_UP = ("+y", 0.021728)
+
+
+def render_config():
+    """Acquisition options for rendered rings (as ``reconstruct --render-demo``): sequential
+    matching, 4096 SIFT features per image, every second pixel of a patch."""
+    from .acquisition import AcquisitionConfig
+    from .sfm import SfmConfig
+    from .triangle_patches import PatchConfig
+
+    return AcquisitionConfig(sfm=SfmConfig(matcher="sequential", max_features=4096), patches=PatchConfig(stride=2))
 
 
 def compare_best(result, truth) -> dict:
@@ -82,7 +93,7 @@ def rendered_figures(*, n_views: int = 24, size: tuple = (640, 480), seed: int =
         dist_p99_m, normal_median_deg, coverage, centre_error_mean_m,
         render_s, sfm_s, patches_s and, with ``plan_too``, the planner comparison.
     """
-    from .acquisition import AcquisitionConfig, close_on_support, reconstruct
+    from .acquisition import close_on_support, reconstruct
     from .calibration import read_calibration
     from .grasp_search import SearchConfig
     from .objects import box
@@ -97,7 +108,7 @@ def rendered_figures(*, n_views: int = 24, size: tuple = (640, 480), seed: int =
         t_render = time.perf_counter() - t0
         bs = stream.box_size
         crop = Crop(lo=[-bs[0] / 2 - 0.01, -bs[1] / 2 - 0.01, 0.003], hi=[bs[0] / 2 + 0.01, bs[1] / 2 + 0.01, bs[2] + 0.01])
-        acq = reconstruct(d, calibration=read_calibration(stream.calibration_json), crop=crop, config=config or AcquisitionConfig())
+        acq = reconstruct(d, calibration=read_calibration(stream.calibration_json), crop=crop, config=config or render_config())
     p, n = acq.cloud.points, acq.cloud.normals
     dist, true_n = box_surface_distance(p, bs)
     ang = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", n, true_n), -1, 1)))

@@ -1,0 +1,103 @@
+"""Sparse SfM: bad input (one-line reasons with counts), the similarity alignment, and the temple (slow)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+from scipy.spatial.transform import Rotation
+
+from voxgrasp.calibration import Calibration, CameraView, intrinsics_matrix
+from voxgrasp.cli import main
+from voxgrasp.errors import VoxgraspError
+from voxgrasp.sfm import SfmConfig, _umeyama, check_images, run_sfm
+
+TEMPLE = Path("/work/shared/data/templeSparseRing")
+
+
+@pytest.fixture
+def only_with_m_slow(request):
+    """The full figures take minutes: run them only when asked for (``pytest -m slow``)."""
+    if "slow" not in (request.config.getoption("markexpr") or ""):
+        pytest.skip("full acquisition figure: run with -m slow")
+
+
+def grey_images(d, n, size=(160, 120), value=128):
+    d.mkdir(parents=True, exist_ok=True)
+    for k in range(n):
+        Image.new("RGB", size, (value, value, value)).save(d / f"im{k}.png")
+    return d
+
+
+def test_umeyama_recovers_a_similarity(rng):
+    src = rng.normal(0, 1, (12, 3))
+    R = Rotation.random(random_state=3).as_matrix()
+    dst = 0.37 * src @ R.T + [0.1, -2.0, 0.5]
+    s, R2, t = _umeyama(src, dst)
+    assert s == pytest.approx(0.37)
+    np.testing.assert_allclose(R2, R, atol=1e-10)
+    np.testing.assert_allclose(s * src @ R2.T + t, dst, atol=1e-10)
+
+
+def test_too_few_images(tmp_path):
+    with pytest.raises(VoxgraspError, match="2 image\\(s\\) found, at least 3"):
+        check_images(grey_images(tmp_path / "a", 2))
+    assert main(["reconstruct", str(tmp_path / "a"), "-o", str(tmp_path / "x.ply")]) == 2
+    assert not (tmp_path / "x.ply").exists()
+
+
+def test_unreadable_images(tmp_path, capsys):
+    d = grey_images(tmp_path / "a", 3)
+    (d / "broken.png").write_bytes(b"not a png at all")
+    with pytest.raises(VoxgraspError, match="1 of 4 images cannot be read \\(e.g. broken.png\\)"):
+        check_images(d)
+    assert main(["reconstruct", str(d), "-o", str(tmp_path / "x.ply")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "cannot be read" in err
+
+
+def test_not_a_folder(tmp_path):
+    with pytest.raises(VoxgraspError, match="not a folder"):
+        check_images(tmp_path / "missing")
+
+
+def test_calibration_not_matching_the_images(tmp_path):
+    d = grey_images(tmp_path / "a", 3)
+    views = tuple(CameraView(f"im{k}.png", intrinsics_matrix(100, 100, 80, 60), np.eye(4)) for k in range(4))
+    with pytest.raises(VoxgraspError, match="4 calibrated, 3 images; 1 calibrated image"):
+        run_sfm(d, calibration=Calibration(views))
+
+
+def test_textureless_images_do_not_register(tmp_path, capsys):
+    d = grey_images(tmp_path / "a", 4)
+    with pytest.raises(VoxgraspError, match="registered 0 of 4 images"):
+        run_sfm(d, intrinsics=(100, 100, 80, 60), config=SfmConfig(num_threads=1))
+    assert main(["reconstruct", str(d), "--intrinsics", "100,100,80,60", "-o", str(tmp_path / "x.ply")]) == 2
+    assert "registered 0 of 4" in capsys.readouterr().err
+    assert not (tmp_path / "x.ply").exists()
+    assert not (d / "database.db").exists() and sorted(p.name for p in d.iterdir()) == [f"im{k}.png" for k in range(4)]
+
+
+def test_option_conflicts(tmp_path):
+    d = grey_images(tmp_path / "a", 3)
+    cal = Calibration(tuple(CameraView(f"im{k}.png", intrinsics_matrix(100, 100, 80, 60), np.eye(4)) for k in range(3)))
+    with pytest.raises(VoxgraspError, match="not both"):
+        run_sfm(d, calibration=cal, scale=2.0)
+    with pytest.raises(VoxgraspError, match="positive"):
+        run_sfm(d, scale=-1.0)
+    with pytest.raises(VoxgraspError):
+        SfmConfig(matcher="nearest")
+    assert main(["reconstruct", str(d), "--intrinsics", "1,2,3", "-o", str(tmp_path / "x.ply")]) == 2
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not TEMPLE.is_dir(), reason="templeSparseRing not present")
+def test_temple_figures(only_with_m_slow):
+    from voxgrasp.bench_acquisition import temple_figures
+
+    f = temple_figures()
+    assert f["registered"] >= 12
+    assert f["centre_error_mean_m"] <= 0.002
+    assert f["inside_bbox_3mm"] >= 0.99
+    assert f["seconds"] < 60  # the figure is < 30 s on 2 free cores; shared CI machines are slower
+    assert f["best_grasp"]["width_m"] <= 0.080
