@@ -43,3 +43,14 @@ def test_results_are_written(tmp_path, fig7):
     paths = fig7.write(tmp_path)
     assert [p.name for p in paths] == ["fig7.md", "fig7.csv"]
     assert "argmin" in paths[0].read_text() and paths[1].read_text().startswith("object,error,seed,y_mm")
+
+
+def test_fig6_bottle_placements_spread_and_room_sides(tmp_path):
+    from voxgrasp.experiments import experiment_fig6, experiment_room
+
+    fig6 = experiment_fig6()
+    assert fig6.summary["approach_spread_deg"]["bottle"] > 30
+    assert any(r["object"] == "bottle" and r["F"] is not None for r in fig6.rows)
+    room = experiment_room()
+    assert room.summary["sides"] == ["south", "north", "north"]
+    assert all(p.exists() for p in room.write(tmp_path))

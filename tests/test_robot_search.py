@@ -47,7 +47,7 @@ def test_fig6_placements_give_different_grasps():
     """Fig. 6 / 10: the bottle at different places before the fixed arm: approaches differ by > 30 degrees."""
     bottle = make_object("bottle", seed=0, shape_error=PAPER_SHAPE_ERROR)
     approaches = []
-    for xy in [(0.40, 0.0), (0.0, 0.35)]:
+    for xy in [(0.40, 0.0), (0.0, 0.40)]:
         r = _plan(bottle, top=1, name="katana", f3=F3Config(mode="exists"), object_pose=(*xy, 0.0, 0.0))
         assert r.grasps, r.why_none()
         approaches.append(r.grasps[0].approach)

@@ -154,6 +154,18 @@ def bench_coulomb(judge) -> str:
                     f"within 20 % ({'met' if abs(err) <= 0.2 else 'NOT met'})"]])
 
 
+def _robot_plans(repeat: int, progress: bool) -> str:
+    from .bench_robot import bench_robot_plans
+
+    return bench_robot_plans(repeat, progress)
+
+
+def _robot_ik() -> str:
+    from .bench_robot import bench_ik
+
+    return bench_ik()
+
+
 def _scene_quick(progress: bool) -> str:
     """The quick scene table (four rendered scenes), or why it is missing."""
     try:
@@ -194,6 +206,18 @@ def run_bench(*, repeat: int = 7, out: str | os.PathLike | None = None, quick: b
         "## Physics judge speed (issue: Judge; one core, MuJoCo)",
         "",
         bench_judge(repeat),
+        "",
+        "## Robot: full plan with F1–F4 per object (issue: Robot; one core)",
+        "",
+        "Room: the Katana on its mobile base in `data/maps/room.yaml` (start (1, 4), the object on the desk at (4.1, 2.5)); "
+        "§V.B: the arm fixed, the object 200 mm in front, F3 = IK exists. Each time is the whole `plan()` (voxelize, search, "
+        "F1, F2, IK, F3, F4).",
+        "",
+        _robot_plans(repeat, progress),
+        "",
+        "## Robot: inverse kinematics (pinocchio, weighted damped least squares)",
+        "",
+        _robot_ik(),
         "",
         "## Scene: segmentation of rendered desks (issue: Scene; the full figures: `voxgrasp bench --scene`)",
         "",

@@ -203,7 +203,7 @@ def experiment_table(repeat: int = 5, config: PlanConfig = PlanConfig(), *, prog
 
 
 #: Fig. 6 / Fig. 10 right: object placements in front of the fixed Katana (x, y metres; the arm's base at the origin)
-FIG6_PLACEMENTS = {"bottle": ((0.40, 0.0), (0.0, 0.35), (0.30, -0.25)), "box": ((0.20, 0.0), (0.30, 0.0), (0.0, 0.35))}
+FIG6_PLACEMENTS = {"bottle": ((0.40, 0.0), (0.30, 0.30), (0.0, 0.40), (0.30, -0.30)), "box": ((0.20, 0.0), (0.30, 0.0), (0.0, 0.35))}
 
 
 def _angle_deg(a, b) -> float:

@@ -227,7 +227,7 @@ def _descend(robot: Robot, target: np.ndarray, q: np.ndarray, active: np.ndarray
 
 def solve_ik(robot: Robot, target: np.ndarray, config: IKConfig = IKConfig(), *, q0: np.ndarray | None = None,
              active: np.ndarray | None = None, rng: np.random.Generator | None = None,
-             accept: str = "exact") -> IKResult:
+             accept: str = "exact", aim: bool = False) -> IKResult:
     """Joint angles that put the tool at ``target`` (``tool2world``, 4×4).
 
     Parameters
@@ -245,6 +245,9 @@ def solve_ik(robot: Robot, target: np.ndarray, config: IKConfig = IKConfig(), *,
     accept : str
         "exact": restart until solved within the exact tolerances; "approximate":
         stop at the first start within the approximate ones.
+    aim : bool
+        On an arm whose first joint is vertical, turn it towards the target in the first start too
+        (the other joints as in ``q0``).
 
     Returns
     -------
@@ -265,6 +268,10 @@ def solve_ik(robot: Robot, target: np.ndarray, config: IKConfig = IKConfig(), *,
     n_active = int(active.sum())
     pan = robot.n_base if robot.first_joint_vertical else -1
     for start in range(config.restarts + 1):
+        if start == 0 and aim and pan >= 0 and active[pan]:
+            q = q_first.copy()
+            d = np.linalg.inv(robot.mount_pose(q[:3]))[:3] @ np.append(target[:3, 3], 1.0)
+            q[pan] = min(max(math.atan2(d[1], d[0]), lo[pan]), hi[pan])
         if start:
             q = q_first.copy()
             arm = active.copy()

@@ -297,7 +297,7 @@ def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(),
     flat = F.ravel()
     finite = np.flatnonzero(np.isfinite(flat))
     ranked = finite[np.lexsort((finite, flat[finite]))]
-    n_keep = max(int(top), config.robot.prune) if config.robot.enabled else int(top)
+    n_keep = max(int(top), config.robot.prune * config.robot.rounds) if config.robot.enabled else int(top)
     order = _distinct(cand, ranked, K, n_keep, model.voxel_size) if distinct else ranked[: max(0, n_keep)]
     ps, ks = np.divmod(order, K)
     poses = cand.hand2obj(ps, ks)
@@ -321,7 +321,24 @@ def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(),
     robot_stats = None
     if config.robot.enabled:
         t3 = time.perf_counter()
-        rs = search_robot(grasps, config.robot, config.objective.weights(), top=int(top))
+        # the best `prune` distinct grasps first; only when none of them is reachable, the next `prune`, ...
+        rs = None
+        robot = None
+        for start in range(0, max(1, len(grasps)), config.robot.prune):
+            batch = grasps[start : start + config.robot.prune]
+            found = search_robot(batch, config.robot, config.objective.weights(), top=int(top), robot=robot)
+            robot = found.robot
+            found.order[:] = [start + i for i in found.order]
+            if rs is not None:
+                for k in ("grasps_in", "pairs", "pairs_out_of_reach", "pairs_approach_out_of_arm_plane", "pairs_tried",
+                          "ik_solves", "ik_iterations"):
+                    found.stats[k] += rs.stats[k]
+                found.stats["rounds"] = rs.stats["rounds"] + 1
+            else:
+                found.stats["rounds"] = 1
+            rs = found
+            if rs.order:
+                break
         grasps = [
             dataclasses.replace(grasps[i], rank=rank, F=float(F_i), placement=pl, hand2obj=pl.hand2obj,
                                 terms={**grasps[i].terms, "F3": pl.F3, "F4": pl.F4})

@@ -160,6 +160,10 @@ class Robot:
     n_base : int
         3 on a mobile base (the first three joints), else 0.
     hand2tool : ndarray, shape (4, 4)
+    reach : float
+        Upper bound of the distance from the first joint to the tool, m.
+    wrist_in_tool, wrist_reach : ndarray (3,), float
+        The last joint's origin in the tool frame, and an upper bound of its distance from the first joint.
     """
 
     def __init__(self, config: RobotConfig, model, n_base: int) -> None:
@@ -183,11 +187,26 @@ class Robot:
         # the arm's first joint in its parent frame (the mobile base frame, or the world): the centre of reach
         self.shoulder_in_parent = np.array(model.jointPlacements[n_base + 1].translation)
         self.reach = float(self._chain_length())
+        self.wrist_in_tool, self.wrist_reach = self._wrist()
         # whether the arm's first joint turns about the vertical of its base (a "pan" joint, as on the Katana)
         j1 = model.joints[n_base + 1]
         axis = {"JointModelRZ": (0, 0, 1), "JointModelRY": (0, 1, 0), "JointModelRX": (1, 0, 0)}.get(j1.shortname())
         R1 = np.array(model.jointPlacements[n_base + 1].rotation)
         self.first_joint_vertical = axis is not None and abs((R1 @ np.array(axis, float))[2]) > 0.999
+
+    def _wrist(self) -> tuple[np.ndarray, float]:
+        """The last joint's origin in the tool frame (m), and the longest distance the chain between the
+        first joint and it allows (the sum of the link offsets in between), m."""
+        pin = self._pin
+        m = self.model
+        q = self.neutral()
+        data = m.createData()
+        pin.framesForwardKinematics(m, data, q)
+        last = m.njoints - 1
+        tool = data.oMf[self.tool_id]
+        wrist_in_tool = tool.actInv(data.oMi[last]).translation
+        span = sum(float(np.linalg.norm(m.jointPlacements[j].translation)) for j in range(self.n_base + 2, last + 1))
+        return np.array(wrist_in_tool), span
 
     def _chain_length(self) -> float:
         """Sum of the link offsets from the first joint to the tool: an upper bound on reach, m."""

@@ -67,7 +67,9 @@ class RobotSearchConfig:
     map : str
         map_server YAML of the environment; "" = no obstacles (F4 = the straight distance).
     prune : int
-        How many of the best distinct grasps by F1, F2 go on to IK.
+        How many of the best distinct grasps by F1, F2 go on to IK at a time.
+    rounds : int
+        When none of them is reachable, the next ``prune`` are tried, up to ``rounds`` times.
     tries_per_ring : int
         Per grasp and ring of base poses, how many failed IK pairs before the ring is given up.
     ik : IKConfig
@@ -83,7 +85,8 @@ class RobotSearchConfig:
     object_pose: tuple = (0.2, 0.0, 0.0, 0.0)
     start: tuple = (0.0, 0.0, 0.0)
     map: str = ""
-    prune: int = 48
+    prune: int = 24
+    rounds: int = 4
     tries_per_ring: int = 3
     ik: IKConfig = field(default_factory=lambda: IKConfig(restarts=1, max_iterations=40))
     f3: F3Config = field(default_factory=F3Config)
@@ -97,8 +100,8 @@ class RobotSearchConfig:
             if len(v) != n or not all(map(math.isfinite, v)):
                 raise VoxgraspError(f"robot {name} must be {n} finite numbers")
             object.__setattr__(self, name, v)
-        if self.prune < 1:
-            raise VoxgraspError("robot prune must be >= 1")
+        if self.prune < 1 or self.rounds < 1:
+            raise VoxgraspError("robot prune and rounds must be >= 1")
 
     @property
     def enabled(self) -> bool:
@@ -262,10 +265,16 @@ def search_robot(grasps: list, cfg: RobotSearchConfig, weights: dict, *, top: in
     G, B = len(grasps), len(etas)
     base12 = np.array([w1 * g.terms["F1"] + w2 * g.terms.get("F2", 0.0) for g in grasps]) if G else np.zeros(0)
     hand2world = np.array([obj2world @ g.hand2obj for g in grasps]) if G else np.zeros((0, 4, 4))
+    tool2hand = robot.tool2hand
     centres = hand2world[:, :3, 3]
     shoulders = np.array([robot.shoulder(e) for e in etas])
-    dist = np.linalg.norm(centres[:, None, :] - shoulders[None, :, :], axis=2)  # (G, B)
-    reachable = dist <= robot.reach + cfg.ik.approx_position_tolerance
+    # reach: the last joint's origin sits rigidly in the tool frame, so for the tool at the target (give or take
+    # the approximate tolerances) it lies where the chain from the first joint must bring it
+    tools = hand2world @ tool2hand if G else hand2world
+    wrists = tools[:, :3, :3] @ robot.wrist_in_tool + tools[:, :3, 3]
+    slack = cfg.ik.approx_position_tolerance + np.linalg.norm(robot.wrist_in_tool) * cfg.ik.approx_orientation_tolerance
+    dist = np.linalg.norm(wrists[:, None, :] - shoulders[None, :, :], axis=2)  # (G, B)
+    reachable = dist <= robot.wrist_reach + slack
     n_far = int(G * B - reachable.sum())
     n_plane = 0
     if robot.config.approach_in_pan_plane and robot.first_joint_vertical and G:
@@ -292,7 +301,6 @@ def search_robot(grasps: list, cfg: RobotSearchConfig, weights: dict, *, top: in
     f4_exact: dict = {}
     closest = (math.inf, "")
     mode = cfg.f3.accept
-    tool2hand = robot.tool2hand
     ring = np.arange(B) // max(1, cfg.base.n_angles) if robot.n_base else np.zeros(B, dtype=np.int64)
     settled: set = set()   # (grasp, ring) with an accepted solution: the rest of that ring is not tried
     fails: dict = {}       # (grasp, ring) -> failed tries
@@ -311,7 +319,7 @@ def search_robot(grasps: list, cfg: RobotSearchConfig, weights: dict, *, top: in
         found = None
         for swapped in (False, True):
             h2w = hand2world[g] @ _FLIP if swapped else hand2world[g]
-            res = solve_ik(robot, h2w @ tool2hand, cfg.ik, q0=q0, active=active, rng=rng, accept=mode)
+            res = solve_ik(robot, h2w @ tool2hand, cfg.ik, q0=q0, active=active, rng=rng, accept=mode, aim=True)
             n_ik += 1
             n_iter += res.iterations
             if res.accepted(mode):
