@@ -34,3 +34,18 @@ def test_bad_toml(tmp_path):
         load_config(p)
     with pytest.raises(VoxgraspError, match="no such configuration file"):
         load_config(tmp_path / "none.toml")
+
+
+def test_robot_table_changes_only_what_it_names(tmp_path):
+    from voxgrasp.config import load_config
+    from voxgrasp.robot_search import RobotSearchConfig
+
+    p = tmp_path / "c.toml"
+    p.write_text('[robot]\nname = "katana-mobile"\nobject_pose = [1.0, 0.5, 0.0, 0.0]\n'
+                 '[robot.base]\nradii = [0.3, 0.4]\n[robot.ik]\norientation_weight = 0.1\n[robot.f3]\nmode = "lift"\n')
+    c = load_config(p)
+    default = RobotSearchConfig()
+    assert c.robot.name == "katana-mobile" and c.robot.object_pose == (1.0, 0.5, 0.0, 0.0)
+    assert c.robot.base.radii == (0.3, 0.4) and c.robot.f3.mode == "lift"
+    assert c.robot.ik.orientation_weight == 0.1
+    assert c.robot.ik.restarts == default.ik.restarts and c.robot.ik.max_iterations == default.ik.max_iterations

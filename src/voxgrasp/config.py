@@ -35,9 +35,10 @@ __all__ = ["Config", "load_config", "config_from_dict", "config_to_dict"]
 Config = PlanConfig
 
 
-def _build(cls: type, data: dict[str, Any], where: str):
-    """Instantiate dataclass ``cls`` from ``data``, checking keys and types."""
-    defaults = cls()
+def _build(cls: type, data: dict[str, Any], where: str, base: Any = None):
+    """Instantiate dataclass ``cls`` from ``data``, checking keys and types; keys not given keep the
+    values of ``base`` (default: the class defaults), so a nested table only changes what it names."""
+    defaults = cls() if base is None else base
     names = [f.name for f in dataclasses.fields(cls)]
     unknown = set(data) - set(names)
     if unknown:
@@ -49,7 +50,7 @@ def _build(cls: type, data: dict[str, Any], where: str):
         if dataclasses.is_dataclass(default):
             if not isinstance(value, dict):
                 raise VoxgraspError(f"[{here}] must be a table")
-            value = _build(type(default), value, here)
+            value = _build(type(default), value, here, default)
         elif isinstance(default, bool):
             if not isinstance(value, bool):
                 raise VoxgraspError(f"{here} must be true or false, got {value!r}")
@@ -61,7 +62,7 @@ def _build(cls: type, data: dict[str, Any], where: str):
                 raise VoxgraspError(f"{here} must be a number, got {value!r}")
             value = float(value)
         kwargs[k] = value
-    return cls(**kwargs)
+    return dataclasses.replace(defaults, **kwargs)
 
 
 def config_from_dict(data: dict[str, Any]) -> Config:
