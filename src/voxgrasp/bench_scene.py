@@ -4,7 +4,8 @@ Run with ``voxgrasp bench --scene --out docs/scene-bench.md`` (minutes; the
 default ``voxgrasp bench`` adds only the quick segmentation table).
 
 * **Segmentation**: scenes of a target beside a second object on a desk
-  (desk top at z = 0.75 m), one 640×480 view each at a random azimuth and
+  (desk top at z = 0.75 m), one 640×480 view each (depth rounded to whole
+  millimetres, as a 16-bit PNG holds it) at a random azimuth and
   elevation; the target is chosen with ``near`` = its true centre moved by up
   to 2 cm (the paper's "approximate position").  Object-point IoU: over the
   back-projected points (pixels with a normal), the points segmentation gave
@@ -89,7 +90,7 @@ def bench_segmentation(pairs, *, seed: int = 0, progress: bool = False) -> tuple
         cams = orbit_cameras(centre, 1, azimuth_deg=float(rng.uniform(-180, 180)), elevation_deg=float(rng.uniform(30, 65)),
                              distance=float(rng.uniform(0.45, 0.7)))
         rv = render_views(sc, cams)[0]
-        cloud, pix = depth_to_cloud(rv.view(), return_pixels=True)
+        cloud, pix = depth_to_cloud(_as_png(rv.view()), return_pixels=True)
         truth = rv.mask[pix[:, 0], pix[:, 1]] == 1
         near = centre + rng.uniform(-0.02, 0.02, 3)
         t0 = time.perf_counter()
@@ -113,6 +114,13 @@ def bench_segmentation(pairs, *, seed: int = 0, progress: bool = False) -> tuple
     return table, summary
 
 
+def _as_png(view):
+    """The view as a 16-bit millimetre PNG would give it (depth rounded to whole millimetres)."""
+    from .depth import View
+
+    return View(np.round(view.depth * 1000.0) / 1000.0, view.camera)
+
+
 def _judge_all(judge, poses_widths):
     return [judge.trial(T, w) for T, w in poses_widths]
 
@@ -134,7 +142,7 @@ def bench_single_view(names, *, top_k: int = 5, config: PlanConfig = SHIFTED, pr
         world2true = np.linalg.inv(true2world)
         centre = true2world[:3, 3] + [0.0, 0.0, 0.03]
         rv = render_views(sc, orbit_cameras(centre, 1, azimuth_deg=-90.0, elevation_deg=45.0, distance=0.55))[0]
-        view = rv.view()
+        view = _as_png(rv.view())
         judge = Judge(po.parts, config.hand)
         row = [name]
         for m in methods:
