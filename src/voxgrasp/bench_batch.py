@@ -31,17 +31,41 @@ from . import __version__
 __all__ = ["bench_batch", "write_batch_doc"]
 
 
-def _records(out: Path) -> dict:
+def _records(out: Path) -> tuple[dict, float]:
+    """The deterministic fields of each record, and the CPU seconds the objects took."""
     import json
 
     from .batch import deterministic
 
-    recs = {}
+    recs, cpu = {}, 0.0
     for p in sorted((out / "parts").glob("*.json")):
         with open(p, encoding="utf-8") as fh:
             r = json.load(fh)
         recs[r["key"]] = deterministic(r)
-    return recs
+        cpu += r.get("cpu_s") or 0.0
+    return recs, cpu
+
+
+_SPIN = ("import time\nc=time.process_time()\nt=time.perf_counter()\nwhile time.perf_counter()-t<{s}: sum(range(1000))\n"
+         "print((time.process_time()-c)/(time.perf_counter()-t))")
+
+
+def cores_available(seconds: float = 2.0) -> tuple[float, float]:
+    """CPU cores one busy process, and two at once, obtain on this (shared) machine right now.
+
+    Each busy loop runs ``seconds`` of wall time in its own interpreter and reports
+    its CPU time; the sum over the processes divided by the wall time is the
+    number of cores they got (2.0 for two on an idle 2-core machine) — the
+    ceiling of any speed-up of 2 workers over 1 at that moment.
+    """
+    import subprocess
+    import sys
+
+    out = []
+    for n in (1, 2):
+        procs = [subprocess.Popen([sys.executable, "-c", _SPIN.format(s=seconds)], stdout=subprocess.PIPE, text=True) for _ in range(n)]
+        out.append(sum(float(p.communicate()[0]) for p in procs))
+    return out[0], out[1]
 
 
 def bench_batch(*, n_objects: int = 40, repeat: int = 3, workers: int = 2, progress: bool = False) -> str:
@@ -70,6 +94,7 @@ def bench_batch(*, n_objects: int = 40, repeat: int = 3, workers: int = 2, progr
     t_cache = time.perf_counter() - t0
     config = BatchConfig(mode="evaluate")
     load_before = os.getloadavg()
+    probes = [cores_available()]
     ray, started, t_ray = _ray_init(None, workers)
     rows, ref, mismatches = {"local": [], "ray": []}, None, 0
     try:
@@ -83,12 +108,13 @@ def bench_batch(*, n_objects: int = 40, repeat: int = 3, workers: int = 2, progr
                 for engine in order:
                     out = tmp / f"{engine}-{r}"
                     s = run_batch(tasks, config, out, engine=engine, workers=workers, progress=progress)
+                    recs, s["cpu_s"] = _records(out)
                     rows[engine].append(s)
-                    recs = _records(out)
                     if ref is None:
                         ref = recs
                     else:
                         mismatches += sum(recs.get(k) != v for k, v in ref.items()) + len(set(recs) - set(ref))
+                probes.append(cores_available())
     finally:
         if started:
             ray.shutdown()
@@ -98,20 +124,20 @@ def bench_batch(*, n_objects: int = 40, repeat: int = 3, workers: int = 2, progr
     pairs = [a["process_s"] / b["process_s"] for a, b in zip(rows["local"], rows["ray"])]
     ratio = thr["ray"] / thr["local"]
     ok = rows["local"][0]["ok"]
+    label = {"local": "single process (`--engine local`)", "ray": f"Ray, {workers} workers (`--engine ray --workers {workers}`)"}
     table = [
-        "| engine | timed runs | median processing s | median objects/s | processing s of each run |",
-        "|---|---:|---:|---:|---|",
-        f"| single process (`--engine local`) | {repeat} | {med['local']:.2f} | {thr['local']:.2f} | "
-        + ", ".join(f"{s['process_s']:.2f}" for s in rows["local"]) + " |",
-        f"| Ray, {workers} workers (`--engine ray --workers {workers}`) | {repeat} | {med['ray']:.2f} | {thr['ray']:.2f} | "
-        + ", ".join(f"{s['process_s']:.2f}" for s in rows["ray"]) + " |",
-    ]
+        "| engine | timed runs | median processing s | median objects/s | processing s of each run | CPU s of the objects, each run | failed objects, each run |",
+        "|---|---:|---:|---:|---|---|---|",
+    ] + [f"| {label[e]} | {repeat} | {med[e]:.2f} | {thr[e]:.2f} | " + ", ".join(f"{s['process_s']:.2f}" for s in rows[e]) + " | "
+         + ", ".join(f"{s['cpu_s']:.1f}" for s in rows[e]) + " | " + ", ".join(str(s["failed"]) for s in rows[e]) + " |" for e in ("local", "ray")]
     verdict = "met" if ratio >= 1.7 else "NOT met"
     text = [
         f"Measured: voxgrasp {__version__}, Ray {ray.__version__}, Python {platform.python_version()}, {platform.machine()}, "
         f"{os.cpu_count()} cores shared with other users (load average {load_before[0]:.2f} before, {load_after[0]:.2f} after).",
         f"`batch evaluate` of the first {len(tasks)} graspable YCB objects (top-K 5, paper noise, seed 0; {ok} evaluated, "
         f"{len(tasks) - ok} recorded as failed), engines interleaved run by run.",
+        "Cores the machine gave one busy process / two at once (2 s probes before the runs and after each pair): "
+        + "; ".join(f"{a:.2f} / {b:.2f}" for a, b in probes) + " (an idle 2-core machine gives 1.00 / 2.00).",
         "",
         *table,
         "",
