@@ -96,7 +96,7 @@ def test_partial_view_model_plans_where_the_front_alone_cannot(rendered):
     _, (rv,) = rendered
     view = rv.view()
     seg = segment(depth_to_cloud(view), viewpoints=[rv.camera.centre])
-    model, comp = partial_view_model(seg.object, [view], seg.obj2world)
+    model, _ = partial_view_model(seg.object, [view], seg.obj2world)
     assert model.interior_filled() > 0
     from voxgrasp.grasp_search import SearchConfig
     from voxgrasp.planner import PlanConfig

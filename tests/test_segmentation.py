@@ -83,7 +83,7 @@ def test_no_plane_nothing_on_it_and_near_far():
     blob = OrientedPoints(rng.uniform(-0.2, 0.2, (2000, 3)), rng.normal(size=(2000, 3)))
     with pytest.raises(VoxgraspError, match="no support plane found"):
         segment(blob)
-    cloud, _, truth, T = _desk_scene(1, outliers=0.0, objects=())
+    cloud, _, _, T = _desk_scene(1, outliers=0.0, objects=())
     with pytest.raises(VoxgraspError, match="nothing stands on the support plane"):
         segment(cloud)
     cloud, _, _, T = _desk_scene(1, outliers=0.0)
