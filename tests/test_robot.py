@@ -63,8 +63,8 @@ def test_mobile_base_moves_and_turns_the_arm(mobile):
     q[:3] = [1.0, -2.0, math.pi / 2]
     T = mobile.tool_pose(q)
     mount = 0.15  # katana-mobile: arm 0.15 m ahead of the base centre
-    np.testing.assert_allclose(T[:3, 3], [1.0, -2.0 + mount + 0.6318, H], atol=1e-12)
-    np.testing.assert_allclose(mobile.shoulder(q[:3]), [1.0, -2.0 + mount, H], atol=1e-12)
+    np.testing.assert_allclose(T[:3, 3], [1.0, -2.0 + mount + 0.6318, H - 0.15], atol=1e-12)  # 0.15 m below the desk
+    np.testing.assert_allclose(mobile.shoulder(q[:3]), [1.0, -2.0 + mount, H - 0.15], atol=1e-12)
 
 
 def test_jacobian_is_6x8_and_matches_finite_differences(mobile):

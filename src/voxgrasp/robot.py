@@ -2,9 +2,9 @@
 
 Frames
 ------
-* ``world``: +z up (gravity −z), metres.  ``z = 0`` is the plane of the arm's
-  base link when the mounting offset is zero (the paper's desk top: the
-  Katana stands on the desk, the object 200 mm in front of it).
+* ``world``: +z up (gravity −z), metres; ``z = 0`` is the desk top the object
+  stands on (the object frame's z = 0).  The fixed Katana stands on the desk
+  (its base link at z = 0; the paper's §V.B: the object 200 mm in front of it).
 * mobile base: three joints before the arm — prismatic ``base_x``, prismatic
   ``base_y`` (world axes) and revolute ``base_yaw`` about +z; the base pose
   is η = (x, y, yaw).  The arm's base link sits at ``mount_xyz`` / ``mount_yaw``
@@ -92,10 +92,11 @@ class RobotConfig:
 
 
 #: Named robots.  ``katana``: the arm fixed on the desk (the paper's §V.B);
-#: ``katana-mobile``: the same arm on a mobile base (x, y, yaw), mounted 0.15 m ahead of the base centre.
+#: ``katana-mobile``: the same arm on a mobile base (x, y, yaw), mounted 0.15 m ahead of the base centre
+#: and 0.15 m below the desk top (world z = 0), so that it reaches over the desk's edge.
 ROBOT_PRESETS: dict[str, RobotConfig] = {
     "katana": RobotConfig(mobile=False),
-    "katana-mobile": RobotConfig(mobile=True, mount_xyz=(0.15, 0.0, 0.0)),
+    "katana-mobile": RobotConfig(mobile=True, mount_xyz=(0.15, 0.0, -0.15)),
 }
 
 

@@ -59,7 +59,7 @@ class RobotSearchConfig:
         With a URDF path: put it on the mobile base.
     mount_xyz, mount_yaw : tuple, float
         The arm's base link in the mobile base frame (m, rad); ``()`` keeps the robot's own
-        (the ``katana-mobile`` preset: 0.15 m ahead of the base centre, at the base's origin height).
+        (the ``katana-mobile`` preset: 0.15 m ahead of the base centre, 0.15 m below the desk top z = 0).
     object_pose : tuple of 4 float
         ``obj2world`` as x, y, z (m), yaw (rad).  Default: 200 mm in front of the arm (§V.B).
     start : tuple of 3 float
