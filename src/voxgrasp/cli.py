@@ -286,7 +286,10 @@ def _load_views(args):
         raise VoxgraspError("give a --camera file (intrinsics fx, fy, cx, cy, width, height; optional cam2world)")
     if len(cams) not in (1, len(depths)):
         raise VoxgraspError(f"give one --camera for all depth images or one per --depth ({len(depths)} depth, {len(cams)} camera)")
-    return [load_view(d, cams[i if len(cams) > 1 else 0]) for i, d in enumerate(depths)]
+    rgbs = getattr(args, "rgb", None) or []
+    if rgbs and len(rgbs) != len(depths):
+        raise VoxgraspError(f"give one --rgb per --depth ({len(depths)} depth, {len(rgbs)} colour)")
+    return [load_view(d, cams[i if len(cams) > 1 else 0], rgb=rgbs[i] if rgbs else None) for i, d in enumerate(depths)]
 
 
 def _near(args):
@@ -377,7 +380,7 @@ def cmd_render_scene(args) -> int:
     near = ",".join(f"{x:.3f}" for x in target)
     human = (f"rendered {args.object} beside {args.other} on a desk (top at z = {sc.desk_z} m) from {args.views} view(s)\n"
              f"wrote {', '.join(str(p) for p in paths)}\n"
-             f"try: voxgrasp plan --depth {args.out}/view0.png --camera {args.out}/view0.json --near {near}")
+             f"try: voxgrasp plan --depth {args.out}/view0.png --camera {args.out}/view0.json --near {near} --pad-shifts 0,0.0125,0.025")
     _emit(args, human, {"files": [str(p) for p in paths], "near": target.tolist()})
     return 0
 
@@ -614,6 +617,7 @@ def build_parser() -> argparse.ArgumentParser:
         s.add_argument("--depth", action="append", help="depth image (16-bit PNG in mm, .npy in m, .npz); repeat for more views")
         s.add_argument("--camera", action="append", help="camera file (JSON/YAML: fx fy cx cy width height [cam2world depth_scale]); one, or one per --depth")
         s.add_argument("--near", help="approximate target position x,y,z, metres, world frame (default: the largest object on the desk)")
+        s.add_argument("--rgb", action="append", help="colour image of an RGB-D pair (checked for size; one per --depth)")
         s.add_argument("--support-margin", type=float, default=0.005, help="with --depth: the hand stays this far above the desk, m")
         s.add_argument("--no-complete", action="store_true", help="with --depth: plan on the observed points only (no hypothesised back)")
 
