@@ -554,8 +554,11 @@ def run_batch(inputs: Sequence[str] | Sequence[BatchTask], config: BatchConfig, 
         raise VoxgraspError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     if workers is not None and workers < 1:
         raise VoxgraspError("workers must be at least 1")
-    tasks = [t if isinstance(t, BatchTask) else None for t in inputs]
-    if any(t is None for t in tasks):
+    if all(isinstance(t, BatchTask) for t in inputs):
+        tasks = list(inputs)
+    elif any(isinstance(t, BatchTask) for t in inputs):
+        raise VoxgraspError("give inputs either as names and paths or as BatchTask, not both")
+    else:
         tasks = resolve_inputs([str(t) for t in inputs], config.mode)
     if not tasks:
         raise VoxgraspError("no objects to run")
