@@ -29,19 +29,20 @@ def _table(header, rows):
     return "\n".join(out)
 
 
-def _median_plan(cloud, cfg, repeat):
-    plan(cloud, cfg, top=10)  # warm-up (compilation, URDF)
+def _median_plan(cloud, cfg, repeat, top=1):
+    plan(cloud, cfg, top=top)  # warm-up (compilation, URDF)
     ts, last = [], None
     for _ in range(repeat):
         t0 = time.perf_counter()
-        last = plan(cloud, cfg, top=10)
+        last = plan(cloud, cfg, top=top)
         ts.append(time.perf_counter() - t0)
     return float(np.median(ts)), last
 
 
 def bench_robot_plans(repeat: int, progress: bool = False) -> str:
     """Full plan (voxelize, search, F1, F2, IK, F3, F4) per object: the Katana on its base in the shipped
-    room (F1–F4), and the paper's §V.B setting (fixed arm, F3 = IK exists, object 200 mm in front)."""
+    room (F1–F4; the best grasp, and the ten best), and the paper's §V.B setting (fixed arm, F3 = IK
+    exists, object 200 mm in front)."""
     room = PlanConfig(robot=RobotSearchConfig(name="katana-mobile", map=example_room_path(), start=EXAMPLE_ROOM_START,
                                               object_pose=EXAMPLE_ROOM_OBJECT))
     paper = PlanConfig(robot=RobotSearchConfig(name="katana", f3=F3Config(mode="exists"), object_pose=(0.2, 0.0, 0.0, 0.0)))
@@ -51,14 +52,16 @@ def bench_robot_plans(repeat: int, progress: bool = False) -> str:
         cloud = make_object(name, seed=0, shape_error=PAPER_SHAPE_ERROR)
         t_bare, _ = _median_plan(cloud, bare, repeat)
         t_room, r_room = _median_plan(cloud, room, repeat)
+        t_room10, r_room10 = _median_plan(cloud, room, repeat, top=10)
         t_paper, r_paper = _median_plan(cloud, paper, repeat)
         ok_room = "yes" if r_room.grasps else "no"
         ok_paper = "yes" if r_paper.grasps else "no"
         rows.append([name, f"{t_bare * 1e3:.1f}", f"{t_room * 1e3:.1f}", r_room.robot["ik_solves"], ok_room,
+                     f"{t_room10 * 1e3:.1f}", f"{len(r_room10.grasps)} / {r_room10.robot['ik_solves']}",
                      f"{t_paper * 1e3:.1f}", r_paper.robot["ik_solves"], ok_paper,
                      "met" if t_room <= 0.100 else "NOT met"])
-    return _table(["object", "F1+F2 only [ms]", "room F1–F4 [ms]", "IK solves", "reachable", "§V.B fixed arm [ms]",
-                   "IK solves", "reachable", "≤ 100 ms (room)"], rows)
+    return _table(["object", "F1+F2 only [ms]", "room F1–F4, best [ms]", "IK solves", "reachable", "room, top 10 [ms]",
+                   "grasps / IK solves", "§V.B fixed arm, best [ms]", "IK solves", "reachable", "≤ 100 ms (room, best)"], rows)
 
 
 def bench_ik(n_poses: int = 200, seed: int = 0) -> str:

@@ -321,30 +321,34 @@ def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(),
     robot_stats = None
     if config.robot.enabled:
         t3 = time.perf_counter()
-        # the best `prune` distinct grasps first; only when none of them is reachable, the next `prune`, ...
-        rs = None
+        # the best `prune` distinct grasps first; while fewer than `top` of them are reachable, the next `prune`, ...
+        found_all: list = []
+        stats = None
         robot = None
         for start in range(0, max(1, len(grasps)), config.robot.prune):
             batch = grasps[start : start + config.robot.prune]
-            found = search_robot(batch, config.robot, config.objective.weights(), top=int(top), robot=robot)
-            robot = found.robot
-            found.order[:] = [start + i for i in found.order]
-            if rs is not None:
-                for k in ("grasps_in", "pairs", "pairs_out_of_reach", "pairs_approach_out_of_arm_plane", "pairs_tried",
-                          "ik_solves", "ik_iterations"):
-                    found.stats[k] += rs.stats[k]
-                found.stats["rounds"] = rs.stats["rounds"] + 1
+            rs = search_robot(batch, config.robot, config.objective.weights(), top=int(top), robot=robot)
+            robot = rs.robot
+            found_all += [(start + i, F_i, pl) for i, F_i, pl in zip(rs.order, rs.F, rs.placements)]
+            if stats is None:
+                stats = dict(rs.stats, rounds=1)
             else:
-                found.stats["rounds"] = 1
-            rs = found
-            if rs.order:
+                for k in ("grasps_in", "pairs", "pairs_out_of_reach", "pairs_approach_out_of_arm_plane", "pairs_tried",
+                          "ik_solves", "ik_iterations", "reachable_grasps"):
+                    stats[k] += rs.stats[k]
+                stats["rounds"] += 1
+                stats["closest_failure"] = stats["closest_failure"] or rs.stats["closest_failure"]
+            if len(found_all) >= int(top):
                 break
+        found_all.sort(key=lambda t: (t[1], t[0]))
+        found_all = found_all[: int(top)]
+        stats["timings_s"]["total"] = round(time.perf_counter() - t3, 6)
         grasps = [
             dataclasses.replace(grasps[i], rank=rank, F=float(F_i), placement=pl, hand2obj=pl.hand2obj,
                                 terms={**grasps[i].terms, "F3": pl.F3, "F4": pl.F4})
-            for rank, (i, F_i, pl) in enumerate(zip(rs.order, rs.F, rs.placements), start=1)
+            for rank, (i, F_i, pl) in enumerate(found_all, start=1)
         ]
-        robot_stats = rs.stats
+        robot_stats = stats
         timings["robot"] = time.perf_counter() - t3
     timings["total"] = time.perf_counter() - t0
     counts = {}
