@@ -18,7 +18,8 @@ default ``voxgrasp bench`` adds only the quick segmentation table).
   mesh, the planned world pose mapped into the object's true resting frame
   (so segmentation and plane errors count).  Beside it: the observed points
   only (no completion), and the full cloud (``ycb.observed_cloud``, all sides
-  but the underside, no noise) with the same plan configuration.  Every planned
+  but the underside, no noise) with the same plan configuration, and three views
+  (120° apart, completed where still unseen).  Every planned
   hand pose of every method is checked against the desk: the lowest corner of
   the hand's boxes (grasp and pre-grasp) in the true frame must be above z = 0.
 """
@@ -133,7 +134,7 @@ def bench_single_view(names, *, top_k: int = 5, config: PlanConfig = SHIFTED, pr
     from .ycb import observed_cloud
 
     full_cfg = dataclasses.replace(config, search=dataclasses.replace(config.search, support_z=0.0, support_margin=0.005))
-    methods = ("single view", "single view, no completion", "full cloud")
+    methods = ("single view", "single view, no completion", "three views", "full cloud")
     rows, stats = [], {m: {"top1": 0, "topk": 0.0, "none": 0, "below": 0, "poses": 0, "fail": {}} for m in methods}
     for name in track(list(names), "single-view grasps (plan + judge)", enabled=progress):
         po = mesh_for(name)
@@ -141,8 +142,9 @@ def bench_single_view(names, *, top_k: int = 5, config: PlanConfig = SHIFTED, pr
         true2world = sc.objects[0].obj2world
         world2true = np.linalg.inv(true2world)
         centre = true2world[:3, 3] + [0.0, 0.0, 0.03]
-        rv = render_views(sc, orbit_cameras(centre, 1, azimuth_deg=-90.0, elevation_deg=45.0, distance=0.55))[0]
-        view = _as_png(rv.view())
+        rvs = render_views(sc, orbit_cameras(centre, 3, azimuth_deg=-90.0, elevation_deg=45.0, distance=0.55))
+        views3 = [_as_png(r.view()) for r in rvs]
+        view = views3[0]
         judge = Judge(po.parts, config.hand)
         row = [name]
         for m in methods:
@@ -152,7 +154,8 @@ def bench_single_view(names, *, top_k: int = 5, config: PlanConfig = SHIFTED, pr
                     res = plan(observed_cloud(po, seed=0), full_cfg, top=top_k)
                     poses = [(g.hand2obj, g.width) for g in res.grasps]
                 else:
-                    sp = plan_scene([view], config, SceneConfig(complete=(m == "single view")), near=centre, top=top_k)
+                    sp = plan_scene(views3 if m == "three views" else [view], config, SceneConfig(complete=(m != "single view, no completion")),
+                                    near=centre, top=top_k)
                     poses = [(world2true @ T, g.width) for T, g in zip(sp.hand2world(), sp.result.grasps)]
                 note = ""
             except VoxgraspError as exc:
@@ -203,7 +206,7 @@ def scene_bench_markdown(seg: tuple[str, dict] | None, grasp: tuple[str, dict] |
         out += [f"### Grasps from one rendered depth view vs the full cloud ({s['objects']} YCB objects, physics judge, top-K = {k})", "",
                 "| method | top-1 success | top-K mean success | no grasp | planned poses checked | poses below the desk | top-1 failures |",
                 "|---|---:|---:|---:|---:|---:|---|"]
-        for m in ("single view", "single view, no completion", "full cloud"):
+        for m in ("single view", "single view, no completion", "three views", "full cloud"):
             r = s[m]
             out.append(f"| {m} | {100 * r['top1_success']:.1f} % | {100 * r['topk_mean']:.1f} % | {r['no_grasp']} | {r['poses_checked']} | "
                        f"{r['poses_below_desk']} | {r['top1_failures'] or ''} |")
