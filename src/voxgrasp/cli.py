@@ -674,8 +674,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_render_scene)
 
-    s = sub.add_parser("experiment", help="reproduce the paper's experiments (fig7, fig8, fig5, table, all)")
-    s.add_argument("name", help="fig7 | fig8 | fig5 | table | all")
+    s = sub.add_parser("experiment", help="reproduce the paper's experiments (fig7, fig8, fig5, table, fig6, room, all)")
+    s.add_argument("name", help="fig7 | fig8 | fig5 | table | fig6 | room | all")
     s.add_argument("--out", default="experiments", help="folder for the markdown, CSV and PNG results")
     s.set_defaults(func=cmd_experiment)
 
@@ -707,7 +707,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_object)
 
-    s = sub.add_parser("demo", help="the main job: plan the paper's box with shape error; pictures and JSON")
+    s = sub.add_parser("demo", help="the main job: the paper's box with shape error, the Katana on its base in the example room; pictures and JSON")
     s.add_argument("--out", default="demo-out", help="output folder")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--json", action="store_true")
