@@ -101,3 +101,25 @@ def test_temple_figures(only_with_m_slow):
     assert f["inside_bbox_3mm"] >= 0.99
     assert f["seconds"] < 60  # the figure is < 30 s on 2 free cores; shared CI machines are slower
     assert f["best_grasp"]["width_m"] <= 0.080
+
+
+def test_per_image_intrinsics_are_written_to_the_database(tmp_path):
+    import pycolmap
+
+    from voxgrasp.sfm import _set_intrinsics
+
+    d = grey_images(tmp_path / "a", 3)
+    db = tmp_path / "db.db"
+    ro = pycolmap.ImageReaderOptions()
+    ro.camera_model = "PINHOLE"
+    pycolmap.Database.open(str(db)).close()
+    pycolmap.import_images(db, d, camera_mode=pycolmap.CameraMode.PER_IMAGE, options=ro)
+    Ks = {f"im{k}.png": intrinsics_matrix(100 + k, 110 + k, 80 - k, 60 + k) for k in range(3)}
+    _set_intrinsics(db, list(Ks), Ks)
+    dbo = pycolmap.Database.open(str(db))
+    try:
+        for n, K in Ks.items():
+            cam = dbo.read_camera(dbo.read_image_with_name(n).camera_id)
+            np.testing.assert_allclose(cam.params, [K[0, 0], K[1, 1], K[0, 2], K[1, 2]])
+    finally:
+        dbo.close()

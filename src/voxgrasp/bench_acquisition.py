@@ -210,7 +210,7 @@ def bench_acquisition(*, repeat: int = 3, quick: bool = False, progress: bool = 
     per = lambda rows, key, f: ", ".join(f(r[key]) for r in rows)  # noqa: E731
     reg_all = all(r["registered"] == r["views"] for r in rows_r)
     specs = [
-        ("views registered", f"all {n_views}", lambda r: f"{r['registered']}/{r['views']}", None, reg_all),
+        ("views registered", f"all {n_views}", lambda r: f"{r['registered']}/{r['views']}", f"{med(rows_r, 'registered'):.0f}", reg_all),
         ("point-to-surface distance, median", "≤ 0.5 mm", lambda r: f"{r['dist_median_m'] * 1e3:.3f}", f"{med(rows_r, 'dist_median_m') * 1e3:.3f} mm", med(rows_r, "dist_median_m") <= 0.0005),
         ("point-to-surface distance, 99th percentile", "≤ 3 mm", lambda r: f"{r['dist_p99_m'] * 1e3:.2f}", f"{med(rows_r, 'dist_p99_m') * 1e3:.2f} mm", med(rows_r, "dist_p99_m") <= 0.003),
         ("normal error, median", "≤ 5°", lambda r: f"{r['normal_median_deg']:.2f}", f"{med(rows_r, 'normal_median_deg'):.2f}°", med(rows_r, "normal_median_deg") <= 5),
