@@ -11,7 +11,12 @@ from voxgrasp.cli import main
 from voxgrasp.cli_reconstruct import up_frame
 from voxgrasp.errors import VoxgraspError
 from voxgrasp.formats import read_oriented_points
-from voxgrasp.render import StreamConfig, box_surface_distance, noise_texture, render_stream
+from voxgrasp.render import (
+    StreamConfig,
+    box_surface_distance,
+    noise_texture,
+    render_stream,
+)
 
 
 @pytest.fixture
@@ -123,6 +128,7 @@ def test_sfm_without_poses_scaled_by_a_baseline(small_stream):
     assert np.median(err) < 1.0
 
 
+@pytest.mark.slow
 def test_render_demo_small(tmp_path, capsys, only_with_m_slow):
     rc = main(["reconstruct", "--render-demo", "--out", str(tmp_path / "demo"), "--views", "16", "--size", "320,240"])
     assert rc == 0
@@ -139,3 +145,11 @@ def test_rendered_figures_full(only_with_m_slow):
     assert f["dist_p99_m"] <= 0.003
     assert f["normal_median_deg"] <= 5
     assert f["plan"]["same_face_pair"] and f["plan"]["centre_distance_m"] <= 0.010
+
+
+@pytest.mark.slow
+def test_reconstruct_without_anything_says_unscaled(small_stream, tmp_path, capsys, only_with_m_slow):
+    out = tmp_path / "u.ply"
+    assert main(["reconstruct", str(small_stream.directory), "--matcher", "sequential", "--max-features", "2048", "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "UNSCALED" in text and "SfM units (UNSCALED)" in text and out.exists()

@@ -5,7 +5,14 @@ import pytest
 
 from voxgrasp.errors import VoxgraspError
 from voxgrasp.sfm import ImageObservations, SfmResult
-from voxgrasp.triangle_patches import Crop, PatchConfig, _rasterise, neighbour_pairs, pair_patches, triangle_patches
+from voxgrasp.triangle_patches import (
+    Crop,
+    PatchConfig,
+    _rasterise,
+    neighbour_pairs,
+    pair_patches,
+    triangle_patches,
+)
 
 K = np.array([[500.0, 0, 320], [0, 500.0, 240], [0, 0, 1]])
 SIZE = (640, 480)
@@ -166,7 +173,7 @@ def synthetic_sfm(rng, n_cams=4, n_points=200):
 
 
 def test_triangle_patches_merge_pairs_on_the_plane(rng):
-    sfm, X = synthetic_sfm(rng)
+    sfm, _ = synthetic_sfm(rng)
     pairs = neighbour_pairs(sfm, neighbours=2, min_shared=12)
     assert len(pairs) == 8 and all(i != j for i, j in pairs)
     res = triangle_patches(sfm, PatchConfig(max_edge_px=200, max_edge_3d=0.05, stride=2))

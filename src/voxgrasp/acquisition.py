@@ -19,7 +19,7 @@ from .oriented_points import OrientedPoints
 from .sfm import SfmConfig, SfmResult, run_sfm
 from .triangle_patches import Crop, PatchConfig, PatchResult, triangle_patches
 
-__all__ = ["AcquisitionConfig", "Acquisition", "reconstruct", "close_on_support"]
+__all__ = ["Acquisition", "AcquisitionConfig", "close_on_support", "reconstruct"]
 
 
 @dataclass(frozen=True)
@@ -67,7 +67,7 @@ class Acquisition:
             "images": s.n_input,
             "registered": len(s.images),
             "unregistered": list(s.unregistered),
-            "sparse_points": int(len(s.points)),
+            "sparse_points": len(s.points),
             "metric": s.metric,
             "scale_source": s.scale_source,
             "camera_centre_error_mean_m": None if s.centre_errors is None else round(float(np.mean(s.centre_errors)), 9),

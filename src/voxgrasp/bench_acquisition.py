@@ -30,14 +30,14 @@ import numpy as np
 from .errors import VoxgraspError
 
 __all__ = [
-    "TEMPLE_DIR",
     "TEMPLE_BBOX",
+    "TEMPLE_DIR",
     "TEMPLE_UP",
+    "bench_acquisition",
     "compare_best",
     "render_config",
     "rendered_figures",
     "temple_figures",
-    "bench_acquisition",
 ]
 
 TEMPLE_DIR = Path(os.environ.get("VOXGRASP_TEMPLE", "/work/shared/data/templeSparseRing"))
@@ -195,7 +195,7 @@ def bench_acquisition(*, repeat: int = 3, quick: bool = False, progress: bool = 
         rows_r.append(rendered_figures(n_views=n_views, size=size, seed=k))
     for _ in track(range(repeat), "templeSparseRing: SfM, patches, plan", enabled=progress):
         rows_t.append(temple_figures())
-    med = lambda rows, key: float(np.median([r[key] for r in rows]))  # noqa: E731
+    med = lambda rows, key: float(np.median([r[key] for r in rows]))
     lines = [
         "## Acquisition (issue: Acquisition; paper §III.B, §IV.B.1)",
         "",
@@ -207,7 +207,7 @@ def bench_acquisition(*, repeat: int = 3, quick: bool = False, progress: bool = 
         "| figure | target | per run | median | |",
         "|---|---:|---:|---:|---|",
     ]
-    per = lambda rows, key, f: ", ".join(f(r[key]) for r in rows)  # noqa: E731
+    per = lambda rows, key, f: ", ".join(f(r[key]) for r in rows)
     reg_all = all(r["registered"] == r["views"] for r in rows_r)
     specs = [
         ("views registered", f"all {n_views}", lambda r: f"{r['registered']}/{r['views']}", f"{med(rows_r, 'registered'):.0f}", reg_all),
@@ -225,7 +225,7 @@ def bench_acquisition(*, repeat: int = 3, quick: bool = False, progress: bool = 
     same = [r["plan"]["same_face_pair"] for r in rows_r]
     dists = [r["plan"]["centre_distance_m"] for r in rows_r]
     okp = all(same) and max(dists) <= 0.010
-    lines.append(f"| best grasp vs. best on the true box: same face pair, centre distance | same, ≤ 10 mm | "
+    lines.append("| best grasp vs. best on the true box: same face pair, centre distance | same, ≤ 10 mm | "
                  + ", ".join(f"{'same' if s else 'OTHER'} {d * 1e3:.1f} mm" for s, d in zip(same, dists)) + f" | | {_ok(okp)} |")
     lines += [
         "",

@@ -36,13 +36,13 @@ from .errors import VoxgraspError
 
 __all__ = [
     "IMAGE_EXTENSIONS",
-    "CameraView",
     "Calibration",
-    "list_images",
+    "CameraView",
     "intrinsics_matrix",
+    "list_images",
     "read_calibration",
-    "read_middlebury",
     "read_calibration_json",
+    "read_middlebury",
     "write_calibration_json",
     "write_middlebury",
 ]
@@ -180,7 +180,7 @@ class Calibration:
         K0 = self.views[0].K
         return K0 if all(np.allclose(v.K, K0, atol=1e-9, rtol=0) for v in self.views) else None
 
-    def check_images(self, image_names: list[str]) -> "Calibration":
+    def check_images(self, image_names: list[str]) -> Calibration:
         """Check the calibration against the images present; return it in the images' order.
 
         Raises
@@ -201,7 +201,7 @@ class Calibration:
             raise VoxgraspError(f"calibration does not match the images: {len(self)} calibrated, {len(image_names)} images; " + ", ".join(parts))
         return Calibration(tuple(self.view(n) for n in image_names))
 
-    def with_image_sizes(self, image_dir: str | os.PathLike) -> "Calibration":
+    def with_image_sizes(self, image_dir: str | os.PathLike) -> Calibration:
         """Fill in (or check) each view's width and height from the image files."""
         from PIL import Image
 

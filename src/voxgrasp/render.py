@@ -20,10 +20,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .calibration import Calibration, CameraView, intrinsics_matrix, write_calibration_json, write_middlebury
+from .calibration import (
+    Calibration,
+    CameraView,
+    intrinsics_matrix,
+    write_calibration_json,
+    write_middlebury,
+)
 from .errors import VoxgraspError
 
-__all__ = ["StreamConfig", "RenderedStream", "render_stream", "noise_texture", "box_surface_distance"]
+__all__ = ["RenderedStream", "StreamConfig", "box_surface_distance", "noise_texture", "render_stream"]
 
 
 @dataclass(frozen=True)
@@ -197,9 +203,8 @@ def render_stream(out_dir: str | os.PathLike, config: StreamConfig = StreamConfi
     -------
     RenderedStream
     """
-    from PIL import Image
-
     import pybullet as pb
+    from PIL import Image
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -34,7 +34,7 @@ import numpy as np
 from .calibration import Calibration, list_images
 from .errors import VoxgraspError
 
-__all__ = ["SfmConfig", "ImageObservations", "SfmResult", "run_sfm", "check_images"]
+__all__ = ["ImageObservations", "SfmConfig", "SfmResult", "check_images", "run_sfm"]
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,7 @@ from scipy.spatial import Delaunay, QhullError
 from .errors import VoxgraspError
 from .oriented_points import OrientedPoints
 
-__all__ = ["PatchConfig", "Crop", "PatchResult", "pair_patches", "neighbour_pairs", "triangle_patches"]
+__all__ = ["Crop", "PatchConfig", "PatchResult", "neighbour_pairs", "pair_patches", "triangle_patches"]
 
 
 @dataclass(frozen=True)
@@ -106,7 +106,7 @@ class Crop:
             object.__setattr__(self, "hi", hi)
 
     @classmethod
-    def parse(cls, *, crop: str | None = None, bbox: str | None = None, scale: float = 1.0) -> "Crop | None":
+    def parse(cls, *, crop: str | None = None, bbox: str | None = None, scale: float = 1.0) -> Crop | None:
         """From the CLI's ``x,y,z,r`` or ``x0,y0,z0,x1,y1,z1`` (times ``scale`` to metres)."""
         if crop and bbox:
             raise VoxgraspError("give either --crop or --bbox, not both")
@@ -236,7 +236,7 @@ def pair_patches(
     *,
     uv_other: np.ndarray | None = None,
     metric: bool = True,
-    crop: "Crop | None" = None,
+    crop: Crop | None = None,
 ) -> tuple[np.ndarray, np.ndarray, int, dict]:
     """Triangle patches of one image pair, filled pixel by pixel.
 
