@@ -19,7 +19,7 @@ from voxgrasp.calibration import (
 )
 from voxgrasp.errors import VoxgraspError
 
-TEMPLE = Path("/work/shared/data/templeSparseRing")
+from voxgrasp.bench_acquisition import TEMPLE_DIR as TEMPLE  # ../shared beside the checkout
 
 
 def random_calibration(rng, n=5, size=(0, 0)):

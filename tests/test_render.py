@@ -19,10 +19,6 @@ from voxgrasp.render import (
 )
 
 
-@pytest.fixture
-def only_with_m_slow(request):
-    if "slow" not in (request.config.getoption("markexpr") or ""):
-        pytest.skip("full acquisition figure: run with -m slow")
 
 
 def test_noise_texture_is_seeded_and_full_contrast():
@@ -129,14 +125,14 @@ def test_sfm_without_poses_scaled_by_a_baseline(small_stream):
 
 
 @pytest.mark.slow
-def test_render_demo_small(tmp_path, capsys, only_with_m_slow):
+def test_render_demo_small(tmp_path, capsys):
     rc = main(["reconstruct", "--render-demo", "--out", str(tmp_path / "demo"), "--views", "16", "--size", "320,240"])
     assert rc == 0
     assert (tmp_path / "demo" / "cloud.ply").exists() and (tmp_path / "demo" / "grasps.json").exists()
 
 
 @pytest.mark.slow
-def test_rendered_figures_full(only_with_m_slow):
+def test_rendered_figures_full():
     from voxgrasp.bench_acquisition import rendered_figures
 
     f = rendered_figures()
@@ -148,7 +144,7 @@ def test_rendered_figures_full(only_with_m_slow):
 
 
 @pytest.mark.slow
-def test_reconstruct_without_anything_says_unscaled(small_stream, tmp_path, capsys, only_with_m_slow):
+def test_reconstruct_without_anything_says_unscaled(small_stream, tmp_path, capsys):
     out = tmp_path / "u.ply"
     assert main(["reconstruct", str(small_stream.directory), "--matcher", "sequential", "--max-features", "2048", "-o", str(out)]) == 0
     text = capsys.readouterr().out

@@ -12,14 +12,7 @@ from voxgrasp.cli import main
 from voxgrasp.errors import VoxgraspError
 from voxgrasp.sfm import SfmConfig, _umeyama, check_images, run_sfm
 
-TEMPLE = Path("/work/shared/data/templeSparseRing")
-
-
-@pytest.fixture
-def only_with_m_slow(request):
-    """The full figures take minutes: run them only when asked for (``pytest -m slow``)."""
-    if "slow" not in (request.config.getoption("markexpr") or ""):
-        pytest.skip("full acquisition figure: run with -m slow")
+from voxgrasp.bench_acquisition import TEMPLE_DIR as TEMPLE  # ../shared beside the checkout
 
 
 def grey_images(d, n, size=(160, 120), value=128):
@@ -92,7 +85,7 @@ def test_option_conflicts(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.skipif(not TEMPLE.is_dir(), reason="templeSparseRing not present")
-def test_temple_figures(only_with_m_slow):
+def test_temple_figures():
     from voxgrasp.bench_acquisition import temple_figures
 
     f = temple_figures()

@@ -40,7 +40,9 @@ __all__ = [
     "temple_figures",
 ]
 
-TEMPLE_DIR = Path(os.environ.get("VOXGRASP_TEMPLE", "/work/shared/data/templeSparseRing"))
+# the Middlebury temple beside the checkout (../shared/data/templeSparseRing), or $VOXGRASP_TEMPLE
+TEMPLE_DIR = Path(os.environ.get("VOXGRASP_TEMPLE",
+                                 Path(__file__).resolve().parents[3] / "shared" / "data" / "templeSparseRing"))
 TEMPLE_BBOX = (np.array([-0.073568, 0.021728, -0.012445]), np.array([0.028855, 0.181892, 0.062736]))
 TEMPLE_UP = ("+y", 0.021728)
 
