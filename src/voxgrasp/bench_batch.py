@@ -143,6 +143,7 @@ def bench_batch(*, n_objects: int = 40, repeat: int = 3, workers: int = 2, progr
         "",
         f"Throughput ratio Ray / single process (medians): **{ratio:.2f}x** (target >= 1.7x: {verdict}); "
         f"per interleaved pair: {', '.join(f'{p:.2f}' for p in pairs)}.",
+        f"Counting the Ray runtime's start as well (a whole `voxgrasp batch` run): {med['local'] / (med['ray'] + t_ray):.2f}x.",
         f"Per-object results identical across all {2 * repeat} runs (every field but timings and hosts): "
         f"**{'yes' if mismatches == 0 else f'NO ({mismatches} differences)'}**.",
         f"Not in the timings: the Ray runtime's start ({t_ray:.1f} s, once per batch; joining a running cluster takes about 1 s), "
