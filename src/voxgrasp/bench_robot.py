@@ -92,8 +92,9 @@ def bench_ik(n_poses: int = 200, seed: int = 0) -> str:
         rows.append([f"{name} ({robot.nq} joints), reachable poses", n_poses, f"{solved} ({100 * solved / n_poses:.1f} %)",
                      f"{np.median(pe):.3g} / {pe.max():.3g}", f"{np.median(re):.3g} / {re.max():.3g}",
                      f"{n_poses / dt:.0f}", f"{np.mean([r.iterations for r in res]):.0f}",
-                     ("met" if solved >= 0.99 * n_poses else "NOT met") + " (≥ 99 %)"
-                     + ("" if not robot.n_base else f"; {'met' if n_poses / dt >= 500 else 'NOT met'} (≥ 500/s)")])
+                     (f"{'met' if solved >= 0.99 * n_poses else 'NOT met'} (≥ 99 %); "
+                      f"{'met' if n_poses / dt >= 500 else 'NOT met'} (≥ 500/s)") if robot.n_base
+                     else "none (the arm alone is not the planner's robot; shown for comparison)"])
     # 6-D targets the 5-DOF arm cannot take exactly: reachable poses turned out of the arm's vertical plane
     robot = load_robot("katana")
     rng = np.random.default_rng(seed + 1)
