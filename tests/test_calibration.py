@@ -1,7 +1,6 @@
 """Calibration readers and writers: round trips, the Middlebury temple, bad files."""
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -1,6 +1,5 @@
 """The full search of eq. 1 with the robot: F3/F4 in the plan, Fig. 6 behaviour, the room map, bad input."""
 
-import dataclasses
 import json
 import math
 

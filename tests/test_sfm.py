@@ -1,6 +1,5 @@
 """Sparse SfM: bad input (one-line reasons with counts), the similarity alignment, and the temple (slow)."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest

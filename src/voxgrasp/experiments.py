@@ -260,7 +260,6 @@ def experiment_room(seed: int = 0, config: PlanConfig = PlanConfig(), *, progres
     import dataclasses
 
     from .base_motion import EXAMPLE_ROOM_OBJECT, EXAMPLE_ROOM_START, example_room_path
-    from .objective import ObjectiveConfig
     from .robot_search import RobotSearchConfig
 
     cloud = make_object("box", seed=seed, shape_error=PAPER_SHAPE_ERROR)

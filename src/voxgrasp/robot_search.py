@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .base_motion import BaseConfig, CostField, base_candidates, cost_field, empty_map, read_map
+from .base_motion import BaseConfig, base_candidates, cost_field, empty_map, read_map
 from .errors import VoxgraspError
 from .inverse_kinematics import IKConfig, solve_ik
 from .manipulability import F3Config, f3_value
