@@ -54,3 +54,16 @@ def test_fig6_bottle_placements_spread_and_room_sides(tmp_path):
     room = experiment_room()
     assert room.summary["sides"] == ["south", "north", "north"]
     assert all(p.exists() for p in room.write(tmp_path))
+
+
+def test_fig7_and_fig8_hold_with_the_balanced_configuration():
+    """examples/balanced.toml (log objective, pad shifts) keeps the paper's argmins."""
+    from pathlib import Path
+
+    from voxgrasp.config import load_config
+
+    cfg = load_config(Path(__file__).parents[1] / "examples" / "balanced.toml")
+    a7 = experiment_fig7(seeds=(0, 1, 2), config=cfg).summary["argmin_y_m"]
+    assert abs(a7["exact"][0]) <= 0.005 + 1e-9 and all(abs(y) <= 0.010 + 1e-9 for y in a7["shape_error"])
+    a8 = experiment_fig8(seeds=(0, 1, 2), config=cfg).summary["argmin_y_m"]
+    assert all(abs(y) > 0.010 for y in a8["exact"] + a8["shape_error"])  # beside the ±10 mm hollow

@@ -41,6 +41,13 @@ class ObjectiveConfig:
         Weights of F1 (contact area), F2 (gravity balance), F3 (manipulability), F4 (base motion).
     s0_fraction : float
         S0 of eq. 2 as a fraction of the pad area.
+    form : str
+        ``"sum"``: eq. 1 as written.  ``"log"``: F1 and F2 enter as ``w1 ln F1 + w2 ln F2``
+        (F3, F4 as in eq. 1).  Both F1 and F2 are ≥ 1, so their logarithms are ≥ 0, and the
+        order among grasps with full contact (F1 = 1) is that of F2, as in eq. 1.  Where the
+        contact is small, eq. 2's exp(S0/S) grows so fast that no gravity balance can change the
+        order in the sum; in the log form a badly balanced grasp (F2 = 100: ln 4.6) no longer
+        wins over a balanced one with a slightly smaller contact.  Not the paper's; an option.
     """
 
     w1: float = 1.0
@@ -48,10 +55,13 @@ class ObjectiveConfig:
     w3: float = 0.05
     w4: float = 0.1
     s0_fraction: float = 0.8
+    form: str = "sum"
 
     def __post_init__(self) -> None:
         if min(self.w1, self.w2, self.w3, self.w4) < 0 or self.s0_fraction <= 0:
             raise VoxgraspError("objective weights must be non-negative and s0_fraction positive")
+        if self.form not in ("sum", "log"):
+            raise VoxgraspError(f"objective form must be 'sum' (the paper's eq. 1) or 'log', got {self.form!r}")
 
     def weights(self) -> dict[str, float]:
         """Weight per term name."""
@@ -77,7 +87,11 @@ def objective(terms: dict[str, np.ndarray], config: ObjectiveConfig) -> np.ndarr
     for name, value in terms.items():
         if w[name] == 0:
             continue
-        part = w[name] * np.asarray(value, dtype=np.float64)
+        value = np.asarray(value, dtype=np.float64)
+        if config.form == "log" and name in ("F1", "F2"):
+            with np.errstate(divide="ignore"):
+                value = np.log(value)
+        part = w[name] * value
         total = part if total is None else total + part
     if total is None:
         shape = np.shape(next(iter(terms.values())))
