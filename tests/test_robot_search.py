@@ -142,3 +142,8 @@ def test_cli_bad_robot_input(tmp_path, capsys, argv, match):
     err = capsys.readouterr().err
     assert match in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_no_base_pose_can_reach_the_object(box):
+    with pytest.raises(VoxgraspError, match="no base pose around the object"):
+        _plan(box, name="katana-mobile", map=example_room_path(), start=EXAMPLE_ROOM_START, object_pose=(9.0, 9.0, 0.0, 0.0))
