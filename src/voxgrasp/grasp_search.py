@@ -312,12 +312,30 @@ def _cell_lists(hand: HandConfig, v: float, K: int, H: int, shifts: tuple = (0.0
     return out
 
 
+@numba.njit(cache=True, inline="always", fastmath={"nsz", "arcp", "contract", "reassoc"})
+def _below_support(xi, shift_k, pz, uz, wz, ez, ax_lo, ax_hi, L, W, T, cd, max_open, D_app, clear, z_floor):
+    """Whether the hand of rotation xi (pad centre ``shift_k`` back from P1) is below the support plane
+    for every pad depth the axis column allows (d_front in [-cd, ax_lo], d_back in [ax_hi, ax_lo + max_open]):
+    each finger's lowest point at its highest over those depths, at the grasp and the pre-grasp pose."""
+    az = np.cos(xi) * uz + np.sin(xi) * wz
+    bz = np.sin(xi) * uz - np.cos(xi) * wz
+    pcz = pz - shift_k * az  # height of the pad centre
+    spread = L / 2 * abs(az) + W / 2 * abs(bz) + T / 2 * abs(ez)
+    hf = (ax_lo if ez > 0 else -cd) - T / 2
+    hb = (ax_lo + max_open if ez > 0 else ax_hi) + T / 2
+    best = 1e30
+    for shift in (0.0, -D_app):
+        extra = 0.0 if shift == 0.0 else clear
+        best = min(best, pcz + shift * az + (hf - extra) * ez - spread, pcz + shift * az + (hb + extra) * ez - spread)
+    return best < z_floor - 1e-9
+
+
 @numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
 def _search_kernel(
     centres, normals, consistency, group_ptr, group_members, ge, gu, gw,
     v, H, K, rot_xi, rot_shift, slot_ptr, slot_rot, fp_ptr, fp_i, fp_j, fp_w, fp_lin, pm_ptr, pm_lin,
     L, W, max_open, T, Pd, Pw, clear, D_app,
-    cd, cos_tol, min_area, min_consistency, z_floor, map_side,
+    cd, cos_tol, min_area, min_consistency, z_floor, map_side, r_cells, cx, cy, cz,
     reason, width_out, s1_out, s2_out, c1_out, c2_out, origin_out,
 ):
     M = centres.shape[0]
@@ -351,28 +369,73 @@ def _search_kernel(
         wx, wy, wz = gw[g, 0], gw[g, 1], gw[g, 2]
         # pass 1: every surface voxel into the columns of this closing axis (the projection
         # loop has no branches and reads contiguous coordinate columns, so it vectorises)
+        # cell (i0, j0) is map cell (0, 0): an integer number of cells, so the columns stay aligned on the
+        # object frame's lattice; every voxel projects within r_cells of the centroid's cell
+        i0 = np.floor((cx * ux + cy * uy + cz * uz) * inv_v) - (r_cells + H)
+        j0 = np.floor((cx * wx + cy * wy + cz * wz) * inv_v) - (r_cells + H)
         for q in range(M):
-            s_all[q] = (X[q] * ux + Y[q] * uy + Z[q] * uz) * inv_v
-            t_all[q] = (X[q] * wx + Y[q] * wy + Z[q] * wz) * inv_v
+            sq = (X[q] * ux + Y[q] * uy + Z[q] * uz) * inv_v
+            tq = (X[q] * wx + Y[q] * wy + Z[q] * wz) * inv_v
+            s_all[q] = sq
+            t_all[q] = tq
             d_all[q] = X[q] * ex + Y[q] * ey + Z[q] * ez
             n_all[q] = -(NX[q] * ex + NY[q] * ey + NZ[q] * ez)
-        i0 = np.floor(s_all.min() + 0.5) - H  # cell (i0, j0) is map cell (0, 0)
-        j0 = np.floor(t_all.min() + 0.5) - H
+            c_all[q] = int(np.floor(sq + 0.5) - i0) * map_side + int(np.floor(tq + 0.5) - j0)
+        # a small group whose every candidate the axis columns alone reject (unreliable normal, axis column
+        # wider than the opening, or the hand below the support plane for every rotation) needs no columns:
+        # its reasons are set here and the pass over the surface is skipped (the same reasons as below)
+        if group_ptr[g + 1] - group_ptr[g] <= 4:
+            needed = False
+            for m in range(group_ptr[g], group_ptr[g + 1]):
+                p = group_members[m]
+                if consistency[p] < min_consistency:
+                    continue
+                cp = c_all[p]
+                lo = BIG
+                hi = -BIG
+                for q in range(M):
+                    if c_all[q] == cp:
+                        lo = min(lo, d_all[q])
+                        hi = max(hi, d_all[q])
+                if hi - lo > max_open + 1e-9:
+                    continue
+                dp = d_all[p]
+                dt_ = (np.floor(s_all[p] + 0.5) - s_all[p]) * v
+                dw_ = (np.floor(t_all[p] + 0.5) - t_all[p]) * v
+                pz = centres[p, 2] + dt_ * uz + dw_ * wz
+                for k in range(K):
+                    if not _below_support(rot_xi[k], rot_shift[k], pz, uz, wz, ez, lo - dp, hi - dp, L, W, T, cd,
+                                          max_open, D_app, clear, z_floor):
+                        needed = True
+                        break
+                if needed:
+                    break
+            if not needed:
+                for m in range(group_ptr[g], group_ptr[g + 1]):
+                    p = group_members[m]
+                    if consistency[p] < min_consistency:
+                        code = 7
+                    else:
+                        cp = c_all[p]
+                        lo = BIG
+                        hi = -BIG
+                        for q in range(M):
+                            if c_all[q] == cp:
+                                lo = min(lo, d_all[q])
+                                hi = max(hi, d_all[q])
+                        code = 2 if hi - lo > max_open + 1e-9 else 6
+                    for k in range(K):
+                        reason[p, k] = code
+                continue
         for q in range(M):
-            c = int(np.floor(s_all[q] + 0.5) - i0) * map_side + int(np.floor(t_all[q] + 0.5) - j0)
+            c = c_all[q]
             d = d_all[q]
-            c_all[q] = c
-            if d < dmin[c]:
-                dmin[c] = d
-            if d > dmax[c]:
-                dmax[c] = d
+            # branch-free (selects, not jumps: the voxel order makes these branches unpredictable)
+            dmin[c] = min(dmin[c], d)
+            dmax[c] = max(dmax[c], d)
             cosn = n_all[q]
-            if cosn >= cos_tol:
-                if d < fmin[c]:
-                    fmin[c] = d
-            elif cosn <= -cos_tol:
-                if d > bmax[c]:
-                    bmax[c] = d
+            fmin[c] = min(fmin[c], d if cosn >= cos_tol else BIG)
+            bmax[c] = max(bmax[c], d if cosn <= -cos_tol else -BIG)
         # a column has a voxel facing pad 1 at its near end when fmin <= dmin + cd,
         # and one facing pad 2 at its far end when bmax >= dmax - cd
         for m in range(group_ptr[g], group_ptr[g + 1]):
@@ -408,20 +471,8 @@ def _search_kernel(
                 sure = 0
                 for mi in range(m0, m1):
                     k = slot_rot[mi]
-                    xi = rot_xi[k]
-                    az = np.cos(xi) * uz + np.sin(xi) * wz
-                    bz = np.sin(xi) * uz - np.cos(xi) * wz
-                    pcz = pz - rot_shift[k] * az  # height of the pad centre
-                    spread = L / 2 * abs(az) + W / 2 * abs(bz) + T / 2 * abs(ez)
-                    hf = (ax_lo if ez > 0 else -cd) - T / 2
-                    hb = (ax_lo + max_open if ez > 0 else ax_hi) + T / 2
-                    # each finger's lowest point at its highest over the allowed depths; the hand's
-                    # lowest point is at most the smallest of these
-                    best = 1e30
-                    for shift in (0.0, -D_app):
-                        extra = 0.0 if shift == 0.0 else clear
-                        best = min(best, pcz + shift * az + (hf - extra) * ez - spread, pcz + shift * az + (hb + extra) * ez - spread)
-                    if best < z_floor - 1e-9:
+                    if _below_support(rot_xi[k], rot_shift[k], pz, uz, wz, ez, ax_lo, ax_hi, L, W, T, cd, max_open,
+                                      D_app, clear, z_floor):
                         sure += 1
                         reason[p, k] = 6
                 if sure == m1 - m0:
@@ -626,8 +677,10 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
     support_z = float(centres[:, 2].min()) if config.support_z is None else float(config.support_z)
     r_lat = np.hypot(hand.pad_length / 2 + max(config.pad_shifts) + hand.palm_depth + hand.approach_distance, max(hand.palm_width, hand.pad_width) / 2)
     H = int(np.ceil(r_lat / v)) + 1
-    span = np.linalg.norm(centres.max(axis=0) - centres.min(axis=0))
-    map_side = int(np.ceil(span / v)) + 2 * H + 3
+    # every voxel projects within r_cells of the centroid: the column map spans that, plus H each side
+    centroid = centres.mean(axis=0)
+    r_cells = int(np.ceil(np.linalg.norm(centres - centroid, axis=1).max() / v)) + 2
+    map_side = 2 * (r_cells + H) + 3
     shifts = config.pad_shifts
     if max(shifts) > hand.pad_length / 2 - v / 2:
         raise VoxgraspError(f"pad shifts must stay under half the pad length less half a voxel ({(hand.pad_length - v) / 2 * 1000:g} mm): P1 must stay under the pad")
@@ -648,7 +701,8 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
         hand.pad_length, hand.pad_width, hand.max_opening, hand.finger_thickness, hand.palm_depth,
         hand.palm_width, hand.approach_clearance, hand.approach_distance,
         config.contact_depth * v, float(np.cos(np.deg2rad(config.normal_tolerance_deg))), config.min_contact_area,
-        config.min_normal_consistency, support_z + config.support_margin, int(map_side),
+        config.min_normal_consistency, support_z + config.support_margin, int(map_side), int(r_cells),
+        float(centroid[0]), float(centroid[1]), float(centroid[2]),
         reason, width, s1, s2, c1, c2, origin,
     )
     axes = np.stack([ge[labels], gu[labels], gw[labels]], axis=1)
