@@ -71,10 +71,9 @@ def _f2_kernel(c1, c2, xy, weight, sin_vertical):
         mw = 0.0
         for k in range(xy.shape[0]):
             arm = xy[k, 0] * hx + xy[k, 1] * hy - off
-            if arm > 0.0:
-                mu += weight[k] * arm
-            else:
-                mw -= weight[k] * arm
+            # branch-free: each column adds to one side (the order of the sums is that of the columns)
+            mu += weight[k] * max(arm, 0.0)
+            mw += weight[k] * max(-arm, 0.0)
         if mu <= 0.0 or mw <= 0.0:
             out[g] = np.inf
         elif mu >= mw:
