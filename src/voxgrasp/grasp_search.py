@@ -347,6 +347,10 @@ def _search_kernel(
     # per column: the nearest voxel facing pad 1 and the farthest facing pad 2
     fmin = np.full(ncell, BIG)
     bmax = np.full(ncell, -BIG)
+    # the members' axis columns alone (marked with their group)
+    amin = np.full(ncell, BIG)
+    amax = np.full(ncell, -BIG)
+    mark = np.full(ncell, -1, np.int64)
     s_all = np.empty(M)
     t_all = np.empty(M)
     d_all = np.empty(M)
@@ -381,52 +385,52 @@ def _search_kernel(
             d_all[q] = X[q] * ex + Y[q] * ey + Z[q] * ez
             n_all[q] = -(NX[q] * ex + NY[q] * ey + NZ[q] * ez)
             c_all[q] = int(np.floor(sq + 0.5) - i0) * map_side + int(np.floor(tq + 0.5) - j0)
-        # a small group whose every candidate the axis columns alone reject (unreliable normal, axis column
-        # wider than the opening, or the hand below the support plane for every rotation) needs no columns:
-        # its reasons are set here and the pass over the surface is skipped (the same reasons as below)
-        if group_ptr[g + 1] - group_ptr[g] <= 4:
-            needed = False
+        # a group whose every candidate the axis columns alone reject (unreliable normal, axis column wider
+        # than the opening, or the hand below the support plane for every rotation) needs no other columns:
+        # its reasons are set here and the column pass is skipped (the same reasons as below)
+        # the members' own (axis) columns, in one pass over the surface
+        for m in range(group_ptr[g], group_ptr[g + 1]):
+            cp = c_all[group_members[m]]
+            mark[cp] = g
+            amin[cp] = BIG
+            amax[cp] = -BIG
+        for q in range(M):
+            c = c_all[q]
+            if mark[c] == g:
+                amin[c] = min(amin[c], d_all[q])
+                amax[c] = max(amax[c], d_all[q])
+        needed = False
+        for m in range(group_ptr[g], group_ptr[g + 1]):
+            p = group_members[m]
+            if consistency[p] < min_consistency:
+                continue
+            cp = c_all[p]
+            lo = amin[cp]
+            hi = amax[cp]
+            if hi - lo > max_open + 1e-9:
+                continue
+            dp = d_all[p]
+            dt_ = (np.floor(s_all[p] + 0.5) - s_all[p]) * v
+            dw_ = (np.floor(t_all[p] + 0.5) - t_all[p]) * v
+            pz = centres[p, 2] + dt_ * uz + dw_ * wz
+            for k in range(K):
+                if not _below_support(rot_xi[k], rot_shift[k], pz, uz, wz, ez, lo - dp, hi - dp, L, W, T, cd,
+                                      max_open, D_app, clear, z_floor):
+                    needed = True
+                    break
+            if needed:
+                break
+        if not needed:
             for m in range(group_ptr[g], group_ptr[g + 1]):
                 p = group_members[m]
                 if consistency[p] < min_consistency:
-                    continue
-                cp = c_all[p]
-                lo = BIG
-                hi = -BIG
-                for q in range(M):
-                    if c_all[q] == cp:
-                        lo = min(lo, d_all[q])
-                        hi = max(hi, d_all[q])
-                if hi - lo > max_open + 1e-9:
-                    continue
-                dp = d_all[p]
-                dt_ = (np.floor(s_all[p] + 0.5) - s_all[p]) * v
-                dw_ = (np.floor(t_all[p] + 0.5) - t_all[p]) * v
-                pz = centres[p, 2] + dt_ * uz + dw_ * wz
+                    code = 7
+                else:
+                    cp = c_all[p]
+                    code = 2 if amax[cp] - amin[cp] > max_open + 1e-9 else 6
                 for k in range(K):
-                    if not _below_support(rot_xi[k], rot_shift[k], pz, uz, wz, ez, lo - dp, hi - dp, L, W, T, cd,
-                                          max_open, D_app, clear, z_floor):
-                        needed = True
-                        break
-                if needed:
-                    break
-            if not needed:
-                for m in range(group_ptr[g], group_ptr[g + 1]):
-                    p = group_members[m]
-                    if consistency[p] < min_consistency:
-                        code = 7
-                    else:
-                        cp = c_all[p]
-                        lo = BIG
-                        hi = -BIG
-                        for q in range(M):
-                            if c_all[q] == cp:
-                                lo = min(lo, d_all[q])
-                                hi = max(hi, d_all[q])
-                        code = 2 if hi - lo > max_open + 1e-9 else 6
-                    for k in range(K):
-                        reason[p, k] = code
-                continue
+                    reason[p, k] = code
+            continue
         for q in range(M):
             c = c_all[q]
             d = d_all[q]
