@@ -210,8 +210,8 @@ def check_cloud(cloud: OrientedPoints, config: VoxelConfig) -> tuple[np.ndarray,
         raise VoxgraspError("the cloud is empty")
     if n < config.min_points:
         raise VoxgraspError(f"the cloud has {n} points, fewer than the {config.min_points} a voxel needs to be kept")
-    p = cloud.points
-    lo, hi = p.min(axis=0), p.max(axis=0)
+    pt = np.ascontiguousarray(cloud.points.T)  # (3, N): row reductions are several times faster than axis-0 ones
+    lo, hi = pt.min(axis=1), pt.max(axis=1)
     ext = hi - lo
     size = float(ext.max())
     if size == 0.0:
@@ -222,8 +222,8 @@ def check_cloud(cloud: OrientedPoints, config: VoxelConfig) -> tuple[np.ndarray,
     if size < config.min_extent:
         hint = " (metres read as millimetres? pass --units m)" if size * 1000 >= config.min_extent else ""
         raise VoxgraspError(f"the cloud is only {size * 1000:.3g} mm across, too small to grasp{hint}")
-    c = p - p.mean(axis=0)
-    cov = (c.T @ c) / n
+    c = pt - pt.mean(axis=1, keepdims=True)
+    cov = (c @ c.T) / n
     thickness = 2 * np.sqrt(max(np.linalg.eigvalsh(cov)[0], 0.0))
     if thickness < 1e-6 * size:
         raise VoxgraspError("the cloud is flat (zero thickness): a single surface has no solid to grasp")
