@@ -313,12 +313,12 @@ def _cell_lists(hand: HandConfig, v: float, K: int, H: int, shifts: tuple = (0.0
 
 
 @numba.njit(cache=True, inline="always", fastmath={"nsz", "arcp", "contract", "reassoc"})
-def _below_support(xi, shift_k, pz, uz, wz, ez, ax_lo, ax_hi, L, W, T, cd, max_open, D_app, clear, z_floor):
-    """Whether the hand of rotation xi (pad centre ``shift_k`` back from P1) is below the support plane
+def _below_support(cs, sn, shift_k, pz, uz, wz, ez, ax_lo, ax_hi, L, W, T, cd, max_open, D_app, clear, z_floor):
+    """Whether the hand of rotation xi (cs, sn = cos xi, sin xi; pad centre ``shift_k`` back from P1) is below the support plane
     for every pad depth the axis column allows (d_front in [-cd, ax_lo], d_back in [ax_hi, ax_lo + max_open]):
     each finger's lowest point at its highest over those depths, at the grasp and the pre-grasp pose."""
-    az = np.cos(xi) * uz + np.sin(xi) * wz
-    bz = np.sin(xi) * uz - np.cos(xi) * wz
+    az = cs * uz + sn * wz
+    bz = sn * uz - cs * wz
     pcz = pz - shift_k * az  # height of the pad centre
     spread = L / 2 * abs(az) + W / 2 * abs(bz) + T / 2 * abs(ez)
     hf = (ax_lo if ez > 0 else -cd) - T / 2
@@ -367,6 +367,11 @@ def _search_kernel(
     va = v * v
     n_slots = slot_ptr.shape[0] - 1
     G = group_ptr.shape[0] - 1
+    rot_cos = np.empty(rot_xi.shape[0])
+    rot_sin = np.empty(rot_xi.shape[0])
+    for k in range(rot_xi.shape[0]):
+        rot_cos[k] = np.cos(rot_xi[k])
+        rot_sin[k] = np.sin(rot_xi[k])
     for g in range(G):
         ex, ey, ez = ge[g, 0], ge[g, 1], ge[g, 2]
         ux, uy, uz = gu[g, 0], gu[g, 1], gu[g, 2]
@@ -414,7 +419,7 @@ def _search_kernel(
             dw_ = (np.floor(t_all[p] + 0.5) - t_all[p]) * v
             pz = centres[p, 2] + dt_ * uz + dw_ * wz
             for k in range(K):
-                if not _below_support(rot_xi[k], rot_shift[k], pz, uz, wz, ez, lo - dp, hi - dp, L, W, T, cd,
+                if not _below_support(rot_cos[k], rot_sin[k], rot_shift[k], pz, uz, wz, ez, lo - dp, hi - dp, L, W, T, cd,
                                       max_open, D_app, clear, z_floor):
                     needed = True
                     break
@@ -475,7 +480,7 @@ def _search_kernel(
                 sure = 0
                 for mi in range(m0, m1):
                     k = slot_rot[mi]
-                    if _below_support(rot_xi[k], rot_shift[k], pz, uz, wz, ez, ax_lo, ax_hi, L, W, T, cd, max_open,
+                    if _below_support(rot_cos[k], rot_sin[k], rot_shift[k], pz, uz, wz, ez, ax_lo, ax_hi, L, W, T, cd, max_open,
                                       D_app, clear, z_floor):
                         sure += 1
                         reason[p, k] = 6
@@ -523,9 +528,8 @@ def _search_kernel(
                     k = slot_rot[mi]
                     if reason[p, k] != 0:
                         continue  # rejected by the early support bound
-                    xi = rot_xi[k]
-                    cs = np.cos(xi)
-                    sn = np.sin(xi)
+                    cs = rot_cos[k]
+                    sn = rot_sin[k]
                     # support plane: lowest point of fingers and palm at the grasp and the pre-grasp pose
                     az = cs * uz + sn * wz
                     bz = sn * uz - cs * wz
