@@ -105,14 +105,10 @@ def read_map(path: str | os.PathLike) -> OccupancyMap:
     VoxgraspError
         Missing file, keys missing or malformed, unreadable image.
     """
+    from .formats import read_text
+
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise VoxgraspError(f"{path}: no such map file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise VoxgraspError(f"{path}: cannot read the map ({exc})") from None
-    data = _parse_yaml(text, path)
+    data = _parse_yaml(read_text(path, "map file"), path)
     for key in ("image", "resolution", "origin"):
         if key not in data:
             raise VoxgraspError(f"{path}: map YAML lacks '{key}'")

@@ -182,13 +182,10 @@ def load_camera(path: str | os.PathLike) -> Camera:
     VoxgraspError
         Missing file, bad syntax, missing intrinsics, a pose that is not rigid.
     """
+    from .formats import read_text
+
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise VoxgraspError(f"{path}: no such camera file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise VoxgraspError(f"{path}: cannot read camera file ({type(exc).__name__})") from None
+    text = read_text(path, "camera file")
     if path.suffix.lower() in (".yaml", ".yml"):
         try:
             import yaml

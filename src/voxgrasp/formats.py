@@ -312,6 +312,17 @@ def read_oriented_points(
     return cloud, LoadReport(str(path), n_read, n_bad, estimated, False, units)
 
 
+def read_text(path: str | os.PathLike, what: str) -> str:
+    """The text of a small input file; a missing or unreadable file is a VoxgraspError naming ``what``."""
+    path = Path(path)
+    try:
+        return path.read_text()
+    except FileNotFoundError:
+        raise VoxgraspError(f"{path}: no such {what}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise VoxgraspError(f"{path}: cannot read the {what} ({type(exc).__name__})") from None
+
+
 # --------------------------------------------------------------------------- writers
 @contextmanager
 def atomic_write(path: str | os.PathLike, mode: str = "wb") -> Iterator[io.IOBase]:
