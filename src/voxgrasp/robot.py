@@ -243,15 +243,6 @@ class Robot:
         return pin.computeFrameJacobian(self.model, self.data, np.asarray(q, dtype=np.float64), self.tool_id,
                                         pin.LOCAL_WORLD_ALIGNED).copy()
 
-    def pose_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Tool position (3,), rotation (3, 3) and Jacobian (6, nq) at ``q``, in one pass."""
-        pin = self._pin
-        q = np.asarray(q, dtype=np.float64)
-        J = pin.computeFrameJacobian(self.model, self.data, q, self.tool_id, pin.LOCAL_WORLD_ALIGNED)
-        pin.updateFramePlacement(self.model, self.data, self.tool_id)
-        M = self.data.oMf[self.tool_id]
-        return np.array(M.translation), np.array(M.rotation), np.array(J)
-
     def mount_pose(self, base: np.ndarray | None = None) -> np.ndarray:
         """``mount2world``: the arm's base link at base pose η = (x, y, yaw) (identity on a fixed base)."""
         if not self.n_base:

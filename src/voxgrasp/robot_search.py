@@ -28,6 +28,7 @@ the world; ``hand2world = obj2world · hand2obj``; the tool target is
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -38,7 +39,7 @@ from .base_motion import BaseConfig, base_candidates, cost_field, empty_map, rea
 from .errors import VoxgraspError
 from .inverse_kinematics import IKConfig, solve_ik
 from .manipulability import F3Config, f3_value
-from .robot import Robot, RobotConfig, load_robot, robot_config, yaw_pose
+from .robot import ROBOT_PRESETS, Robot, RobotConfig, load_robot, robot_config, yaw_pose
 
 __all__ = ["RobotSearchConfig", "RobotPlacement", "search_robot", "object_pose"]
 
@@ -109,10 +110,8 @@ class RobotSearchConfig:
 
     def robot_config(self) -> RobotConfig:
         """The :class:`RobotConfig` this names."""
-        cfg = robot_config(self.name, tool_frame=self.tool_frame or None) if self.name in ("katana", "katana-mobile") \
+        cfg = robot_config(self.name, tool_frame=self.tool_frame or None) if self.name in ROBOT_PRESETS \
             else robot_config(self.name + (":mobile" if self.mobile else ""), tool_frame=self.tool_frame or None)
-        import dataclasses
-
         if not self.mount_xyz:
             return cfg
         return dataclasses.replace(cfg, mount_xyz=self.mount_xyz, mount_yaw=self.mount_yaw)
