@@ -330,6 +330,60 @@ def _below_support(cs, sn, shift_k, pz, uz, wz, ez, ax_lo, ax_hi, L, W, T, cd, m
     return best < z_floor - 1e-9
 
 
+# The passes over every surface voxel are separate functions: inside the large kernel LLVM did not
+# vectorise them (the projection ran four times slower there).
+_BIG = 1e30
+
+
+@numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
+def _project(X, Y, Z, NX, NY, NZ, ex, ey, ez, ux, uy, uz, wx, wy, wz, inv_v, i0, j0, map_side, s_all, t_all, d_all, n_all, c_all):
+    """Every surface voxel in the closing frame (e, u, w): lateral cell coordinates, depth, normal · -e, map cell."""
+    for q in range(X.shape[0]):
+        sq = (X[q] * ux + Y[q] * uy + Z[q] * uz) * inv_v
+        tq = (X[q] * wx + Y[q] * wy + Z[q] * wz) * inv_v
+        s_all[q] = sq
+        t_all[q] = tq
+        d_all[q] = X[q] * ex + Y[q] * ey + Z[q] * ez
+        n_all[q] = -(NX[q] * ex + NY[q] * ey + NZ[q] * ez)
+        # the cell offsets are positive, so truncation to int32 is the floor (and it vectorises)
+        c_all[q] = np.int32(sq + 0.5 - i0) * map_side + np.int32(tq + 0.5 - j0)
+
+
+@numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
+def _fill_axis_columns(c_all, d_all, mark, g, axc):
+    """Depth range of the columns marked with group ``g`` (axc[2c] = min, axc[2c+1] = max)."""
+    for q in range(c_all.shape[0]):
+        c = c_all[q]
+        if mark[c] == g:
+            axc[2 * c] = min(axc[2 * c], d_all[q])
+            axc[2 * c + 1] = max(axc[2 * c + 1], d_all[q])
+
+
+@numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
+def _fill_columns(c_all, d_all, n_all, cos_tol, col):
+    """Every surface voxel into its column record (dmin, dmax, fmin, bmax)."""
+    for q in range(c_all.shape[0]):
+        c4 = 4 * c_all[q]
+        d = d_all[q]
+        # branch-free (selects, not jumps: the voxel order makes these branches unpredictable)
+        cosn = n_all[q]
+        col[c4] = min(col[c4], d)
+        col[c4 + 1] = max(col[c4 + 1], d)
+        col[c4 + 2] = min(col[c4 + 2], d if cosn >= cos_tol else _BIG)
+        col[c4 + 3] = max(col[c4 + 3], d if cosn <= -cos_tol else -_BIG)
+
+
+@numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
+def _clear_columns(c_all, col):
+    """Empty the column records the surface voxels used."""
+    for q in range(c_all.shape[0]):
+        c4 = 4 * c_all[q]
+        col[c4] = _BIG
+        col[c4 + 1] = -_BIG
+        col[c4 + 2] = _BIG
+        col[c4 + 3] = -_BIG
+
+
 @numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
 def _search_kernel(
     centres, normals, consistency, group_ptr, group_members, ge, gu, gw,
@@ -340,16 +394,19 @@ def _search_kernel(
 ):
     M = centres.shape[0]
     ncell = map_side * map_side
-    # empty columns have dmin = +BIG and dmax = -BIG, so min/max need no occupancy test
-    BIG = 1e30
-    dmin = np.full(ncell, BIG)
-    dmax = np.full(ncell, -BIG)
-    # per column: the nearest voxel facing pad 1 and the farthest facing pad 2
-    fmin = np.full(ncell, BIG)
-    bmax = np.full(ncell, -BIG)
-    # the members' axis columns alone (marked with their group)
-    amin = np.full(ncell, BIG)
-    amax = np.full(ncell, -BIG)
+    # one record of four per column (one cache line for a cell's reads; separate arrays were three times
+    # slower to update): col[4c] = dmin, col[4c+1] = dmax, col[4c+2] = fmin (the nearest voxel facing pad 1),
+    # col[4c+3] = bmax (the farthest facing pad 2).  Empty columns have dmin = +BIG and dmax = -BIG, so
+    # min/max need no occupancy test
+    BIG = _BIG
+    col = np.empty(4 * ncell)
+    for c in range(ncell):
+        col[4 * c] = BIG
+        col[4 * c + 1] = -BIG
+        col[4 * c + 2] = BIG
+        col[4 * c + 3] = -BIG
+    # the members' axis columns alone (marked with their group): axc[2c] = min, axc[2c+1] = max
+    axc = np.empty(2 * ncell)
     mark = np.full(ncell, -1, np.int64)
     s_all = np.empty(M)
     t_all = np.empty(M)
@@ -361,7 +418,7 @@ def _search_kernel(
     NX = np.ascontiguousarray(normals[:, 0])
     NY = np.ascontiguousarray(normals[:, 1])
     NZ = np.ascontiguousarray(normals[:, 2])
-    c_all = np.empty(M, np.int64)
+    c_all = np.empty(M, np.int32)
     inv_v = 1.0 / v
     Ph = max_open / 2 + T
     va = v * v
@@ -382,14 +439,8 @@ def _search_kernel(
         # object frame's lattice; every voxel projects within r_cells of the centroid's cell
         i0 = np.floor((cx * ux + cy * uy + cz * uz) * inv_v) - (r_cells + H)
         j0 = np.floor((cx * wx + cy * wy + cz * wz) * inv_v) - (r_cells + H)
-        for q in range(M):
-            sq = (X[q] * ux + Y[q] * uy + Z[q] * uz) * inv_v
-            tq = (X[q] * wx + Y[q] * wy + Z[q] * wz) * inv_v
-            s_all[q] = sq
-            t_all[q] = tq
-            d_all[q] = X[q] * ex + Y[q] * ey + Z[q] * ez
-            n_all[q] = -(NX[q] * ex + NY[q] * ey + NZ[q] * ez)
-            c_all[q] = int(np.floor(sq + 0.5) - i0) * map_side + int(np.floor(tq + 0.5) - j0)
+        _project(X, Y, Z, NX, NY, NZ, ex, ey, ez, ux, uy, uz, wx, wy, wz, inv_v, i0, j0, map_side,
+                 s_all, t_all, d_all, n_all, c_all)
         # a group whose every candidate the axis columns alone reject (unreliable normal, axis column wider
         # than the opening, or the hand below the support plane for every rotation) needs no other columns:
         # its reasons are set here and the column pass is skipped (the same reasons as below)
@@ -397,21 +448,17 @@ def _search_kernel(
         for m in range(group_ptr[g], group_ptr[g + 1]):
             cp = c_all[group_members[m]]
             mark[cp] = g
-            amin[cp] = BIG
-            amax[cp] = -BIG
-        for q in range(M):
-            c = c_all[q]
-            if mark[c] == g:
-                amin[c] = min(amin[c], d_all[q])
-                amax[c] = max(amax[c], d_all[q])
+            axc[2 * cp] = BIG
+            axc[2 * cp + 1] = -BIG
+        _fill_axis_columns(c_all, d_all, mark, g, axc)
         needed = False
         for m in range(group_ptr[g], group_ptr[g + 1]):
             p = group_members[m]
             if consistency[p] < min_consistency:
                 continue
             cp = c_all[p]
-            lo = amin[cp]
-            hi = amax[cp]
+            lo = axc[2 * cp]
+            hi = axc[2 * cp + 1]
             if hi - lo > max_open + 1e-9:
                 continue
             dp = d_all[p]
@@ -432,19 +479,11 @@ def _search_kernel(
                     code = 7
                 else:
                     cp = c_all[p]
-                    code = 2 if amax[cp] - amin[cp] > max_open + 1e-9 else 6
+                    code = 2 if axc[2 * cp + 1] - axc[2 * cp] > max_open + 1e-9 else 6
                 for k in range(K):
                     reason[p, k] = code
             continue
-        for q in range(M):
-            c = c_all[q]
-            d = d_all[q]
-            # branch-free (selects, not jumps: the voxel order makes these branches unpredictable)
-            dmin[c] = min(dmin[c], d)
-            dmax[c] = max(dmax[c], d)
-            cosn = n_all[q]
-            fmin[c] = min(fmin[c], d if cosn >= cos_tol else BIG)
-            bmax[c] = max(bmax[c], d if cosn <= -cos_tol else -BIG)
+        _fill_columns(c_all, d_all, n_all, cos_tol, col)
         # a column has a voxel facing pad 1 at its near end when fmin <= dmin + cd,
         # and one facing pad 2 at its far end when bmax >= dmax - cd
         for m in range(group_ptr[g], group_ptr[g + 1]):
@@ -464,13 +503,13 @@ def _search_kernel(
             pz = centres[p, 2] + ds * uz + dt * wz
             c0 = ip * map_side + jp
             # the axis column alone is wider than the opening: every rotation is too wide
-            if dmax[c0] - dmin[c0] > max_open + 1e-9:
+            if col[4 * c0 + 1] - col[4 * c0] > max_open + 1e-9:
                 for k in range(K):
                     reason[p, k] = 2
                 continue
             # bounds of the pad depths, from the axis column: d_front in [-cd, ax_lo], d_back in [ax_hi, ax_lo + max_open]
-            ax_lo = dmin[c0] - dp
-            ax_hi = dmax[c0] - dp
+            ax_lo = col[4 * c0] - dp
+            ax_hi = col[4 * c0 + 1] - dp
             for sl in range(n_slots):
                 # the rotations of a slot share one footprint (xi and xi + 180 deg when the pad is
                 # centred on P1); a rotation whose hand is below the support plane for every pad
@@ -491,14 +530,14 @@ def _search_kernel(
                 early = 0
                 blocked_at = dp - cd - 1e-9
                 for f in range(fp_ptr[sl], fp_ptr[sl + 1]):
-                    c = c0 + fp_lin[f]
-                    if dmin[c] < d_front:
-                        d_front = dmin[c]
+                    c4 = 4 * (c0 + fp_lin[f])
+                    if col[c4] < d_front:
+                        d_front = col[c4]
                         if d_front < blocked_at:
                             early = 1
                             break
-                    if dmax[c] > d_back:
-                        d_back = dmax[c]
+                    if col[c4 + 1] > d_back:
+                        d_back = col[c4 + 1]
                     if d_back - d_front > max_open + 1e-9:
                         early = 2  # the width only grows: too wide already
                         break
@@ -554,17 +593,17 @@ def _search_kernel(
                         n1all = 0.0
                         n2all = 0.0
                         for f in range(fp_ptr[sl], fp_ptr[sl + 1]):
-                            c = c0 + fp_lin[f]
+                            c4 = 4 * (c0 + fp_lin[f])
                             wgt = fp_w[f]
-                            if dmin[c] - dp <= d_front + cd:
+                            if col[c4] - dp <= d_front + cd:
                                 n1all += wgt
-                                if fmin[c] <= dmin[c] + cd:
+                                if col[c4 + 2] <= col[c4] + cd:
                                     n1 += wgt
                                     si1 += wgt * fp_i[f]
                                     sj1 += wgt * fp_j[f]
-                            if dmax[c] - dp >= d_back - cd:
+                            if col[c4 + 1] - dp >= d_back - cd:
                                 n2all += wgt
-                                if bmax[c] >= dmax[c] - cd:
+                                if col[c4 + 3] >= col[c4 + 1] - cd:
                                     n2 += wgt
                                     si2 += wgt * fp_i[f]
                                     sj2 += wgt * fp_j[f]
@@ -580,8 +619,8 @@ def _search_kernel(
                     lo_d = mid - Ph + dp
                     hi_d = mid + Ph + dp
                     for f in range(pm_ptr[k], pm_ptr[k + 1]):
-                        c = c0 + pm_lin[f]
-                        if dmax[c] >= lo_d and dmin[c] <= hi_d:
+                        c4 = 4 * (c0 + pm_lin[f])
+                        if col[c4 + 1] >= lo_d and col[c4] <= hi_d:
                             hit = True
                             break
                     if hit:
@@ -609,12 +648,7 @@ def _search_kernel(
                     origin_out[p, k, 2] = pcz + o * ez
 
         # empty the columns this group used
-        for q in range(M):
-            c = c_all[q]
-            dmin[c] = BIG
-            dmax[c] = -BIG
-            fmin[c] = BIG
-            bmax[c] = -BIG
+        _clear_columns(c_all, col)
 
 def group_axes(normals: np.ndarray, bin_deg: float) -> tuple[np.ndarray, np.ndarray]:
     """Group surface voxels whose normals fall in the same direction bin.
