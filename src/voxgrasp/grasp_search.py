@@ -22,7 +22,9 @@ lies within ``contact_depth`` of that end.
   must be P1's own plane (``d_front ≥ -contact_depth``), else finger 1 would
   touch the object elsewhere first (reason ``blocked``).
 * Pad 2 stops at ``d_back`` = the largest ``dmax`` under the footprint; the
-  opening width is ``d_back - d_front + voxel`` (outer voxel faces).
+  opening width is ``d_back - d_front`` (surface voxel centres lie on the
+  sampled surface).  A candidate both blocked and too wide is reported as
+  blocked.
 * Contact S1 (S2) is the footprint area of the cells whose near (far) end is
   within ``contact_depth`` of the pad and holds a voxel whose normal faces
   the pad within ``normal_tolerance``.  When fewer than half the touching
@@ -525,29 +527,21 @@ def _search_kernel(
                         reason[p, k] = 6
                 if sure == m1 - m0:
                     continue
+                # pad 1 rests on the nearest, pad 2 on the farthest voxel under the footprint
+                # (a reduction without early exits: branch-free, and "blocked" takes precedence over "too wide")
                 d_front = BIG
                 d_back = -BIG
-                early = 0
-                blocked_at = dp - cd - 1e-9
                 for f in range(fp_ptr[sl], fp_ptr[sl + 1]):
                     c4 = 4 * (c0 + fp_lin[f])
-                    if col[c4] < d_front:
-                        d_front = col[c4]
-                        if d_front < blocked_at:
-                            early = 1
-                            break
-                    if col[c4 + 1] > d_back:
-                        d_back = col[c4 + 1]
-                    if d_back - d_front > max_open + 1e-9:
-                        early = 2  # the width only grows: too wide already
-                        break
-                if early == 0:
-                    d_front -= dp
-                    d_back -= dp
-                    if d_front < -cd - 1e-9:
-                        early = 1
-                    elif d_back - d_front > max_open + 1e-9:
-                        early = 2
+                    d_front = min(d_front, col[c4])
+                    d_back = max(d_back, col[c4 + 1])
+                d_front -= dp
+                d_back -= dp
+                early = 0
+                if d_front < -cd - 1e-9:
+                    early = 1
+                elif d_back - d_front > max_open + 1e-9:
+                    early = 2
                 if early != 0:
                     for mi in range(m0, m1):
                         if reason[p, slot_rot[mi]] == 0:
@@ -592,21 +586,26 @@ def _search_kernel(
                         counted = True
                         n1all = 0.0
                         n2all = 0.0
+                        # branch-free: weights times 0/1 tests
+                        near = d_front + cd + dp
+                        far = d_back - cd + dp
                         for f in range(fp_ptr[sl], fp_ptr[sl + 1]):
                             c4 = 4 * (c0 + fp_lin[f])
                             wgt = fp_w[f]
-                            if col[c4] - dp <= d_front + cd:
-                                n1all += wgt
-                                if col[c4 + 2] <= col[c4] + cd:
-                                    n1 += wgt
-                                    si1 += wgt * fp_i[f]
-                                    sj1 += wgt * fp_j[f]
-                            if col[c4 + 1] - dp >= d_back - cd:
-                                n2all += wgt
-                                if col[c4 + 3] >= col[c4 + 1] - cd:
-                                    n2 += wgt
-                                    si2 += wgt * fp_i[f]
-                                    sj2 += wgt * fp_j[f]
+                            lo = col[c4]
+                            hi = col[c4 + 1]
+                            t1 = wgt if lo <= near else 0.0
+                            t2 = wgt if hi >= far else 0.0
+                            n1all += t1
+                            n2all += t2
+                            f1 = t1 if col[c4 + 2] <= lo + cd else 0.0
+                            f2 = t2 if col[c4 + 3] >= hi - cd else 0.0
+                            n1 += f1
+                            si1 += f1 * fp_i[f]
+                            sj1 += f1 * fp_j[f]
+                            n2 += f2
+                            si2 += f2 * fp_i[f]
+                            sj2 += f2 * fp_j[f]
                         if n1 < 0.5 * n1all or n2 < 0.5 * n2all:
                             contact_reason = 3
                         elif min(n1, n2) * va < min_area - 1e-15 or n1 == 0.0 or n2 == 0.0:
