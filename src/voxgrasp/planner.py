@@ -212,21 +212,26 @@ def score_candidates(model: VoxelModel, cand: Candidates, config: PlanConfig) ->
     reason : ndarray (M, K) of int8
         The candidates' reasons, with 8 where F2 = inf.
     """
-    feasible = cand.reason == 0
+    shape = cand.reason.shape
+    idx = np.flatnonzero(cand.reason == 0)  # the feasible candidates, as flat indices (faster than a mask)
     s0 = config.objective.s0_fraction * config.hand.pad_area
-    F1 = np.full(cand.reason.shape, np.inf)
-    F2 = np.full(cand.reason.shape, np.inf)
-    F1[feasible] = f1_contact_area(combine_contacts(cand.s1[feasible], cand.s2[feasible]), s0)
-    if feasible.any():
-        F2[feasible] = f2_gravity_balance(
-            cand.c1[feasible], cand.c2[feasible], solid_columns(model),
+    f1 = f1_contact_area(combine_contacts(cand.s1.ravel()[idx], cand.s2.ravel()[idx]), s0)
+    f2 = np.empty(0)
+    if len(idx):
+        f2 = f2_gravity_balance(
+            cand.c1.reshape(-1, 3)[idx], cand.c2.reshape(-1, 3)[idx], solid_columns(model),
             vertical_tolerance=np.deg2rad(config.search.vertical_tolerance_deg),
         )
+    F1 = np.full(shape, np.inf)
+    F2 = np.full(shape, np.inf)
+    F1.ravel()[idx] = f1
+    F2.ravel()[idx] = f2
     reason = cand.reason.copy()
-    reason[feasible & ~np.isfinite(F2)] = 8
+    reason.ravel()[idx[~np.isfinite(f2)]] = 8
     terms = {"F1": F1, "F2": F2}
-    F = objective(terms, config.objective)
-    F[reason != 0] = np.inf
+    f = objective({"F1": f1, "F2": f2}, config.objective)
+    F = np.full(shape, np.inf)
+    F.ravel()[idx] = np.where(np.isfinite(f2), f, np.inf)
     return F, terms, reason
 
 
@@ -241,8 +246,10 @@ def _distinct(cand: Candidates, ranked: np.ndarray, K: int, top: int, voxel: flo
     cos_max = float(np.cos(np.deg2rad(max_angle_deg)))
     lim = (voxel + 1e-12) ** 2
     kept: list[tuple] = []  # (origin, approach, closing) as plain tuples: a few comparisons per candidate
-    for start in range(0, len(ranked), 256):
-        block = ranked[start : start + 256]
+    start, size = 0, 4 * max(1, top)  # blocks grow: most plans need only the first few dozen
+    while start < len(ranked):
+        block = ranked[start : start + size]
+        start, size = start + size, min(2 * size, 1024)
         ps, ks = np.divmod(block, K)
         Ts = cand.hand2obj(ps, ks)
         origins, approaches, closings = Ts[:, :3, 3].tolist(), Ts[:, :3, 0].tolist(), Ts[:, :3, 1].tolist()
@@ -352,8 +359,8 @@ def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(),
         timings["robot"] = time.perf_counter() - t3
     timings["total"] = time.perf_counter() - t0
     counts = {}
-    codes, n = np.unique(reason, return_counts=True)
-    for c, cnt in zip(codes, n):
+    n = np.bincount(reason.ravel().view(np.uint8), minlength=len(REASON_KEYS))
+    for c in np.flatnonzero(n):
         if c != 0:
-            counts[REASON_KEYS[int(c)]] = int(cnt)
+            counts[REASON_KEYS[int(c)]] = int(n[c])
     return PlanResult(tuple(grasps), model, cand, F, terms, counts, M * K, timings, config, robot_stats)
