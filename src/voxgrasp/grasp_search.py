@@ -36,9 +36,7 @@ lies within ``contact_depth`` of that end.
   solid between their ``dmin`` and ``dmax``, which is conservative for
   concave columns.
 * No part of the hand, at the grasp or at the pre-grasp pose, may go below the
-  support plane (``support``).  Tested first for a P1 whose hand is below the
-  plane in every rotation whatever the object's extent (a voxel on the underside:
-  ``support``, not ``too wide``).
+  support plane (``support``).
 
 Closing axes.  Surface voxels whose normals fall in the same direction bin
 (``axis_bin_deg``, 2° by default) share one closing axis, their mean normal:
@@ -423,7 +421,6 @@ def _search_kernel(
     NY = np.ascontiguousarray(normals[:, 1])
     NZ = np.ascontiguousarray(normals[:, 2])
     c_all = np.empty(M, np.int32)
-    low_everywhere = np.empty(M, np.bool_)  # per member (indexed like group_members)
     inv_v = 1.0 / v
     Ph = max_open / 2 + T
     va = v * v
@@ -444,31 +441,6 @@ def _search_kernel(
         # object frame's lattice; every voxel projects within r_cells of the centroid's cell
         i0 = np.floor((cx * ux + cy * uy + cz * uz) * inv_v) - (r_cells + H)
         j0 = np.floor((cx * wx + cy * wy + cz * wz) * inv_v) - (r_cells + H)
-        # first, without any column: a member whose hand is below the support plane in every rotation even
-        # for an object of no extent at P1 (the most favourable pad depths, 0) is rejected for support; when
-        # every member is (or has an unreliable normal), the group needs no projection at all
-        open_members = 0
-        for m in range(group_ptr[g], group_ptr[g + 1]):
-            p = group_members[m]
-            low_everywhere[m] = True
-            if consistency[p] < min_consistency:
-                continue
-            sp = (X[p] * ux + Y[p] * uy + Z[p] * uz) * inv_v
-            tp = (X[p] * wx + Y[p] * wy + Z[p] * wz) * inv_v
-            pz = Z[p] + (np.floor(sp + 0.5) - sp) * v * uz + (np.floor(tp + 0.5) - tp) * v * wz
-            for k in range(K):
-                if not _below_support(rot_cos[k], rot_sin[k], rot_shift[k], pz, uz, wz, ez, 0.0, 0.0, L, W, T, cd,
-                                      max_open, D_app, clear, z_floor):
-                    low_everywhere[m] = False
-                    open_members += 1
-                    break
-        if open_members == 0:
-            for m in range(group_ptr[g], group_ptr[g + 1]):
-                p = group_members[m]
-                code = 7 if consistency[p] < min_consistency else 6
-                for k in range(K):
-                    reason[p, k] = code
-            continue
         _project(X, Y, Z, NX, NY, NZ, ex, ey, ez, ux, uy, uz, wx, wy, wz, inv_v, i0, j0, map_side,
                  s_all, t_all, d_all, n_all, c_all)
         # a group whose every candidate the axis columns alone reject (unreliable normal, axis column wider
@@ -484,7 +456,7 @@ def _search_kernel(
         needed = False
         for m in range(group_ptr[g], group_ptr[g + 1]):
             p = group_members[m]
-            if low_everywhere[m]:
+            if consistency[p] < min_consistency:
                 continue
             cp = c_all[p]
             lo = axc[2 * cp]
@@ -507,8 +479,6 @@ def _search_kernel(
                 p = group_members[m]
                 if consistency[p] < min_consistency:
                     code = 7
-                elif low_everywhere[m]:
-                    code = 6
                 else:
                     cp = c_all[p]
                     code = 2 if axc[2 * cp + 1] - axc[2 * cp] > max_open + 1e-9 else 6
@@ -520,10 +490,9 @@ def _search_kernel(
         # and one facing pad 2 at its far end when bmax >= dmax - cd
         for m in range(group_ptr[g], group_ptr[g + 1]):
             p = group_members[m]
-            if consistency[p] < min_consistency or low_everywhere[m]:
-                code = 7 if consistency[p] < min_consistency else 6
+            if consistency[p] < min_consistency:
                 for k in range(K):
-                    reason[p, k] = code
+                    reason[p, k] = 7
                 continue
             ip = int(np.floor(s_all[p] + 0.5) - i0)
             jp = int(np.floor(t_all[p] + 0.5) - j0)
