@@ -682,8 +682,7 @@ def group_axes(normals: np.ndarray, bin_deg: float) -> tuple[np.ndarray, np.ndar
     rank = np.empty(len(first), np.int64)
     rank[np.argsort(first, kind="stable")] = np.arange(len(first))
     labels = rank[labels.ravel()]
-    sums = np.zeros((len(first), 3))
-    np.add.at(sums, labels, n)
+    sums = np.stack([np.bincount(labels, weights=n[:, a], minlength=len(first)) for a in range(3)], axis=1)
     axes = sums / np.linalg.norm(sums, axis=1, keepdims=True)
     return labels, axes
 
@@ -746,5 +745,5 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
         float(centroid[0]), float(centroid[1]), float(centroid[2]),
         reason, width, s1, s2, c1, c2, origin,
     )
-    axes = np.stack([ge[labels], gu[labels], gw[labels]], axis=1)
+    axes = np.stack([ge, gu, gw], axis=1)[labels]
     return Candidates(reason, width, s1, s2, c1, c2, axes, origin, rot_xi, rot_shift, support_z, time.perf_counter() - t0)
