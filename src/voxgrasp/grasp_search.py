@@ -376,14 +376,16 @@ def _fill_columns(c_all, d_all, n_all, cos_tol, col):
 
 
 @numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
-def _clear_columns(c_all, col):
-    """Empty the column records the surface voxels used."""
-    for q in range(c_all.shape[0]):
-        c4 = 4 * c_all[q]
-        col[c4] = _BIG
-        col[c4 + 1] = -_BIG
-        col[c4 + 2] = _BIG
-        col[c4 + 3] = -_BIG
+def _clear_square(col, map_side, lo, n):
+    """Empty the column records of the square of cells [lo, lo + n)², which holds every surface voxel's cell
+    (contiguous stores: twice as fast as emptying the voxels' own cells, which are scattered)."""
+    for i in range(lo, lo + n):
+        base = 4 * (i * map_side + lo)
+        for k in range(n):
+            col[base + 4 * k] = _BIG
+            col[base + 4 * k + 1] = -_BIG
+            col[base + 4 * k + 2] = _BIG
+            col[base + 4 * k + 3] = -_BIG
 
 
 @numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
@@ -425,6 +427,13 @@ def _search_kernel(
     Ph = max_open / 2 + T
     va = v * v
     n_slots = slot_ptr.shape[0] - 1
+    max_fp = 0
+    for sl in range(n_slots):
+        max_fp = max(max_fp, fp_ptr[sl + 1] - fp_ptr[sl])
+    b_lo = np.empty(max_fp)
+    b_hi = np.empty(max_fp)
+    b_f = np.empty(max_fp)
+    b_b = np.empty(max_fp)
     G = group_ptr.shape[0] - 1
     rot_cos = np.empty(rot_xi.shape[0])
     rot_sin = np.empty(rot_xi.shape[0])
@@ -529,12 +538,21 @@ def _search_kernel(
                     continue
                 # pad 1 rests on the nearest, pad 2 on the farthest voxel under the footprint
                 # (a reduction without early exits: branch-free, and "blocked" takes precedence over "too wide")
+                # (the footprint's column records are copied to contiguous buffers for the contact loop)
                 d_front = BIG
                 d_back = -BIG
-                for f in range(fp_ptr[sl], fp_ptr[sl + 1]):
-                    c4 = 4 * (c0 + fp_lin[f])
-                    d_front = min(d_front, col[c4])
-                    d_back = max(d_back, col[c4 + 1])
+                f0 = fp_ptr[sl]
+                nf = fp_ptr[sl + 1] - f0
+                for n in range(nf):
+                    c4 = 4 * (c0 + fp_lin[f0 + n])
+                    lo = col[c4]
+                    hi = col[c4 + 1]
+                    b_lo[n] = lo
+                    b_hi[n] = hi
+                    b_f[n] = col[c4 + 2]
+                    b_b[n] = col[c4 + 3]
+                    d_front = min(d_front, lo)
+                    d_back = max(d_back, hi)
                 d_front -= dp
                 d_back -= dp
                 early = 0
@@ -589,17 +607,17 @@ def _search_kernel(
                         # branch-free: weights times 0/1 tests
                         near = d_front + cd + dp
                         far = d_back - cd + dp
-                        for f in range(fp_ptr[sl], fp_ptr[sl + 1]):
-                            c4 = 4 * (c0 + fp_lin[f])
+                        for n in range(nf):
+                            f = f0 + n
                             wgt = fp_w[f]
-                            lo = col[c4]
-                            hi = col[c4 + 1]
+                            lo = b_lo[n]
+                            hi = b_hi[n]
                             t1 = wgt if lo <= near else 0.0
                             t2 = wgt if hi >= far else 0.0
                             n1all += t1
                             n2all += t2
-                            f1 = t1 if col[c4 + 2] <= lo + cd else 0.0
-                            f2 = t2 if col[c4 + 3] >= hi - cd else 0.0
+                            f1 = t1 if b_f[n] <= lo + cd else 0.0
+                            f2 = t2 if b_b[n] >= hi - cd else 0.0
                             n1 += f1
                             si1 += f1 * fp_i[f]
                             sj1 += f1 * fp_j[f]
@@ -647,7 +665,9 @@ def _search_kernel(
                     origin_out[p, k, 2] = pcz + o * ez
 
         # empty the columns this group used
-        _clear_columns(c_all, col)
+        # (every voxel projects within r_cells - 2 of the centroid's cell, r_cells + H: rows and columns
+        # H - 1 to H + 2 r_cells + 1 hold them all)
+        _clear_square(col, map_side, H - 1, 2 * r_cells + 3)
 
 def group_axes(normals: np.ndarray, bin_deg: float) -> tuple[np.ndarray, np.ndarray]:
     """Group surface voxels whose normals fall in the same direction bin.
@@ -737,7 +757,7 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
         centres, normals, consistency, group_ptr, order.astype(np.int64),
         np.ascontiguousarray(ge), np.ascontiguousarray(gu), np.ascontiguousarray(gw),
         float(v), int(H), int(R), rot_xi, rot_shift, slot_ptr, slot_rot,
-        fp_ptr, fp_i, fp_j, fp_w, fp_i * map_side + fp_j, pm_ptr, pm_i * map_side + pm_j,
+        fp_ptr, fp_i.astype(np.float64), fp_j.astype(np.float64), fp_w, fp_i * map_side + fp_j, pm_ptr, pm_i * map_side + pm_j,
         hand.pad_length, hand.pad_width, hand.max_opening, hand.finger_thickness, hand.palm_depth,
         hand.palm_width, hand.approach_clearance, hand.approach_distance,
         config.contact_depth * v, float(np.cos(np.deg2rad(config.normal_tolerance_deg))), config.min_contact_area,
