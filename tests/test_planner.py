@@ -81,3 +81,37 @@ def test_top_grasps_are_distinct(box_plan):
             assert not (same_place and same_axes)
     every = plan(box_plan.model, top=5, distinct=False)
     assert every.grasps[0].F == g[0].F and len(every.grasps) == 5
+
+
+def test_achievable_s0_changes_nothing_where_a_full_pad_contact_exists(box_plan):
+    # the paper's box has faces larger than the pad: S0 is the pad-based one either way
+    cfg = PlanConfig(objective=ObjectiveConfig(s0_mode="achievable"))
+    r = plan(make_object("box", seed=0, shape_error=PAPER_SHAPE_ERROR), cfg, top=5)
+    np.testing.assert_array_equal(r.F, box_plan.F)
+
+
+def test_achievable_s0_counts_the_best_contact_of_a_thin_object_as_enough():
+    # a 12 mm tall bar: no pad contact can exceed 12 x 30 mm, far under the pad-based S0 (80 % of 60 x 30 mm)
+    rng = np.random.default_rng(0)
+    bar = dense_box((0.02, 0.16, 0.012), 60_000, rng, centre=(0, 0, 0.006))
+    from voxgrasp.grasp_search import SearchConfig
+
+    search = SearchConfig(pad_shifts=(0.0, 0.0125, 0.025))
+    paper = plan(bar, PlanConfig(search=search), top=3)
+    ach = plan(bar, PlanConfig(search=search, objective=ObjectiveConfig(s0_mode="achievable")), top=3)
+    smax = np.nanmax(np.where(np.isfinite(paper.F), np.minimum(paper.candidates.s1, paper.candidates.s2), np.nan))
+    assert smax < 0.8 * 0.060 * 0.030
+    assert min(g.terms["F1"] for g in paper.grasps) > 1.0  # every contact "small" by the paper's S0
+    assert ach.grasps[0].terms["F1"] == 1.0  # the largest contact is "enough"
+    ok = np.isfinite(paper.terms["F1"])
+    assert (ach.terms["F1"][ok] <= paper.terms["F1"][ok]).all()  # a smaller S0 never raises F1
+    # the balance now counts: the top grasps stay nearer the bar's middle (its centre of mass)
+    spread = lambda r: max(abs(g.hand2obj[1, 3]) for g in r.grasps)  # noqa: E731
+    assert spread(ach) < spread(paper)
+
+
+def test_bad_s0_mode():
+    from voxgrasp.errors import VoxgraspError
+
+    with pytest.raises(VoxgraspError, match="s0_mode"):
+        ObjectiveConfig(s0_mode="object")

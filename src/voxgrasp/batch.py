@@ -89,6 +89,9 @@ class BatchConfig:
         Samples of a mesh file in ``plan``.
     units : {"m", "cm", "mm"}
         Unit of the coordinates in files.
+    pose : {"holdable", "lowest"}
+        Resting pose of YCB objects and meshes (:func:`voxgrasp.ycb.resting_transform`), as in
+        ``voxgrasp evaluate``.
     plan : PlanConfig
     trial : TrialConfig
     """
@@ -100,6 +103,7 @@ class BatchConfig:
     n_points: int = 10_000
     mesh_points: int = 20_000
     units: str = "m"
+    pose: str = "holdable"
     plan: PlanConfig = field(default_factory=PlanConfig)
     trial: TrialConfig = field(default_factory=TrialConfig)
 
@@ -108,6 +112,8 @@ class BatchConfig:
             raise VoxgraspError(f"batch mode must be one of {', '.join(MODES)}, got {self.mode!r}")
         if self.noise not in ("paper", "none"):
             raise VoxgraspError(f"noise must be 'paper' or 'none', got {self.noise!r}")
+        if self.pose not in ("holdable", "lowest"):
+            raise VoxgraspError(f"pose must be 'holdable' or 'lowest', got {self.pose!r}")
         if self.top_k is None:
             object.__setattr__(self, "top_k", 10 if self.mode == "plan" else 5)
         if self.top_k < 1:
@@ -256,15 +262,16 @@ def _placed(task: BatchTask, config: BatchConfig):
     """The object resting on the table, for the judge."""
     import numpy as np
 
-    from .ycb import load_ycb, place_mesh
+    from .ycb import jaw_can_hold, load_ycb, place_mesh
 
+    holds = jaw_can_hold(config.plan.hand) if config.pose == "holdable" else None
     if task.kind == "ycb":
-        return load_ycb(task.ref)
+        return load_ycb(task.ref, pose=config.pose, holds=holds)
     if task.kind == "object":
         from .objects import paper_mesh
 
         v, f = paper_mesh(task.ref)
-        return place_mesh(task.ref, v, f)
+        return place_mesh(task.ref, v, f, pose=config.pose, holds=holds)
     path = Path(task.ref)
     if path.suffix.lower() not in MESH_EXTENSIONS:
         raise VoxgraspError(f"{path}: evaluate needs a mesh ({', '.join(MESH_EXTENSIONS)}), not a point cloud")
@@ -279,7 +286,7 @@ def _placed(task: BatchTask, config: BatchConfig):
     if not len(faces):
         raise VoxgraspError(f"{path}: holds no triangles")
     scale = {"m": 1.0, "cm": 0.01, "mm": 0.001}[config.units]
-    return place_mesh(path.stem, np.asarray(mesh.vertices, float) * scale, faces)
+    return place_mesh(path.stem, np.asarray(mesh.vertices, float) * scale, faces, pose=config.pose, holds=holds)
 
 
 def _observed(task: BatchTask, config: BatchConfig):
@@ -296,9 +303,11 @@ def _observed(task: BatchTask, config: BatchConfig):
         from .objects import make_object
 
         return make_object(task.ref, seed=config.seed, shape_error=se)
-    from .ycb import load_ycb, observed_cloud
+    from .ycb import jaw_can_hold, load_ycb, observed_cloud
 
-    return observed_cloud(load_ycb(task.ref), n_points=config.n_points, seed=config.seed, shape_error=se)
+    holds = jaw_can_hold(config.plan.hand) if config.pose == "holdable" else None
+    return observed_cloud(load_ycb(task.ref, pose=config.pose, holds=holds), n_points=config.n_points, seed=config.seed,
+                          shape_error=se)
 
 
 def _plan_result(task: BatchTask, config: BatchConfig) -> dict:

@@ -412,7 +412,7 @@ def cmd_experiment(args) -> int:
     return 0
 
 
-def _eval_objects(spec: list[str], limit: int | None, progress: bool):
+def _eval_objects(spec: list[str], limit: int | None, progress: bool, pose: str = "lowest", hand=None):
     from .objects import OBJECTS, paper_mesh
     from .ycb import graspable_names, load_ycb, place_mesh, ycb_names
 
@@ -430,12 +430,15 @@ def _eval_objects(spec: list[str], limit: int | None, progress: bool):
     ycb = set(ycb_names())
     from .progress import track
 
+    from .ycb import jaw_can_hold
+
+    holds = jaw_can_hold(hand) if pose == "holdable" else None
     for token in track(names, "loading objects (convex decomposition, cached)", enabled=progress):
         if token in ycb:
-            placed.append(load_ycb(token))
+            placed.append(load_ycb(token, pose=pose, holds=holds))
         elif token in OBJECTS:
             v, f = paper_mesh(token)
-            placed.append(place_mesh(token, v, f))
+            placed.append(place_mesh(token, v, f, pose=pose, holds=holds))
         elif Path(token).exists():
             import trimesh
 
@@ -445,7 +448,7 @@ def _eval_objects(spec: list[str], limit: int | None, progress: bool):
                 raise VoxgraspError(f"{token}: cannot read mesh ({type(exc).__name__})") from None
             if not len(getattr(m, "faces", [])):
                 raise VoxgraspError(f"{token}: holds no triangles")
-            placed.append(place_mesh(Path(token).stem, np.asarray(m.vertices), np.asarray(m.faces)))
+            placed.append(place_mesh(Path(token).stem, np.asarray(m.vertices), np.asarray(m.faces), pose=pose, holds=holds))
         else:
             raise VoxgraspError(f"unknown object {token!r}: not a YCB name (`voxgrasp evaluate --list`), a built-in object or a mesh file")
     return placed
@@ -463,10 +466,10 @@ def cmd_evaluate(args) -> int:
             print(f"{n:<28} {'graspable' if n in ok else 'no side under 80 mm'}")
         return 0
     show = wants_progress(quiet=args.quiet, json_output=args.json)
-    objects = _eval_objects(args.objects or ["ycb"], args.limit, show)
+    plan_cfg = _plan_config(args)
+    objects = _eval_objects(args.objects or ["ycb"], args.limit, show, pose=args.pose, hand=plan_cfg.hand)
     if not objects:
         raise VoxgraspError("no objects to evaluate")
-    plan_cfg = _plan_config(args)
     reports = {}
     for noise in (["paper", "none"] if args.noise == "both" else [args.noise]):
         cfg = EvalConfig(top_k=args.top, noise=noise, seed=args.seed, plan=plan_cfg)
@@ -595,7 +598,7 @@ def cmd_batch(args) -> int:
     from .progress import wants_progress
 
     cfg = BatchConfig(mode=args.mode, top_k=args.top, noise=args.noise, seed=args.seed, n_points=args.n_points,
-                      mesh_points=args.mesh_points, units=args.units, plan=_plan_config(args))
+                      mesh_points=args.mesh_points, units=args.units, pose=args.pose, plan=_plan_config(args))
     summary = run_batch(args.inputs, cfg, args.out, engine=args.engine, address=args.address, workers=args.workers,
                         retry_failed=args.retry_failed, timeout=args.timeout, progress=wants_progress(quiet=args.quiet, json_output=args.json))
     if args.json:
@@ -690,6 +693,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--config", help="TOML configuration file")
     s.add_argument("--out", help="folder for evaluate-NOISE.json and .md")
     s.add_argument("--tag", default="", help="suffix of the output file names (evaluate-NOISE-TAG.*)")
+    s.add_argument("--pose", choices=["holdable", "lowest"], default="holdable",
+                   help="resting pose: the lowest-energy stable face on which the jaw fits (default), or the lowest-energy one")
     s.add_argument("--list", action="store_true", help="list the YCB objects and whether they fit the hand")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_evaluate, voxel=None, min_points=None, close_gaps=None, step=None)
@@ -734,6 +739,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--noise", default="paper", choices=["paper", "none"], help="shape error of sampled clouds")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--n-points", type=int, default=10_000, help="samples of YCB and mesh surfaces for the observed cloud")
+    s.add_argument("--pose", choices=["holdable", "lowest"], default="holdable",
+                   help="resting pose of YCB objects and meshes (as in voxgrasp evaluate)")
     s.add_argument("--retry-failed", action="store_true", help="run again the objects an earlier run recorded as failed")
     s.add_argument("--timeout", type=_positive_float, help="seconds an object may take on Ray before it is cancelled and retried once")
     voxel_and_input_options(s)

@@ -138,6 +138,7 @@ def _summary(results: list, k: int) -> dict:
 def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(), *, external: dict | None = None, progress: bool = False) -> dict:
     """Evaluate many objects; return ``{"rows": [...], "summary": {...}}``."""
     t0 = time.perf_counter()
+    objects = list(objects)
     methods = ["voxgrasp", "random", "topdown"] + list(external or {})
     rows = []
     for o in track(list(objects), "evaluate", enabled=progress):
@@ -147,7 +148,9 @@ def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(),
             failed = {"top1": False, "topk_rate": 0.0, "trials": 0, "failures": {"error": 1}, "trial_s": None}
             rows.append({"object": o.name, "noise": config.noise, "error": str(exc).splitlines()[0], **{m: dict(failed) for m in methods}})
     summary = {"objects": len(rows), "noise": config.noise, "top_k": config.top_k, "seed": config.seed,
-               "pad_shifts_m": list(config.plan.search.pad_shifts), "wall_s": round(time.perf_counter() - t0, 2)}
+               "pad_shifts_m": list(config.plan.search.pad_shifts), "objective": config.plan.objective.form,
+               "resting_pose": sorted({getattr(o, "pose", "lowest") for o in objects}),
+               "wall_s": round(time.perf_counter() - t0, 2)}
     for m in methods:
         summary[m] = {
             "top1_success": float(np.mean([r[m]["top1"] for r in rows])) if rows else 0.0,
@@ -166,7 +169,8 @@ def report_markdown(report: dict) -> str:
     s = report["summary"]
     k = s["top_k"]
     methods = [m for m in s if isinstance(s[m], dict) and "top1_success" in s[m]]
-    lines = [f"# Evaluation — noise: {s['noise']}, top-K = {k}, seed {s['seed']}, {s['objects']} objects, pad shifts {s.get('pad_shifts_m', [0.0])} m", "",
+    lines = [f"# Evaluation — noise: {s['noise']}, top-K = {k}, seed {s['seed']}, {s['objects']} objects, pad shifts {s.get('pad_shifts_m', [0.0])} m, "
+             f"objective {s.get('objective', 'sum')}, resting pose {', '.join(s.get('resting_pose', ['lowest']))}", "",
              "| method | top-1 success | top-K mean success |", "|---|---:|---:|"]
     for m in methods:
         lines.append(f"| {m} | {100 * s[m]['top1_success']:.1f} % | {100 * s[m]['topk_mean']:.1f} % |")

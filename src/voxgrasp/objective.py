@@ -41,6 +41,13 @@ class ObjectiveConfig:
         Weights of F1 (contact area), F2 (gravity balance), F3 (manipulability), F4 (base motion).
     s0_fraction : float
         S0 of eq. 2 as a fraction of the pad area.
+    s0_mode : str
+        ``"pad"`` (the paper): S0 = ``s0_fraction`` × pad area.  ``"achievable"``: the smaller of that
+        and the largest contact any feasible candidate of this object has.  On an object thinner than the pad (a fork's handle, a clamp's jaw) no contact
+        reaches the pad-based S0, F1 = exp(S0/S) then grows so steeply with a voxel more or less of
+        contact that it alone decides, and the grasp lands far from the centre of mass; with the
+        achievable S0 the best contacts the object offers count as enough and F2 ranks among them.
+        Where a full pad contact exists (every paper object) the two are the same.  Not the paper's; an option.
     form : str
         ``"sum"``: eq. 1 as written.  ``"log"``: F1 and F2 enter as ``w1 ln F1 + w2 ln F2``
         (F3, F4 as in eq. 1).  Both F1 and F2 are ≥ 1, so their logarithms are ≥ 0, and the
@@ -56,12 +63,15 @@ class ObjectiveConfig:
     w4: float = 0.1
     s0_fraction: float = 0.8
     form: str = "sum"
+    s0_mode: str = "pad"
 
     def __post_init__(self) -> None:
         if min(self.w1, self.w2, self.w3, self.w4) < 0 or self.s0_fraction <= 0:
             raise VoxgraspError("objective weights must be non-negative and s0_fraction positive")
         if self.form not in ("sum", "log"):
             raise VoxgraspError(f"objective form must be 'sum' (the paper's eq. 1) or 'log', got {self.form!r}")
+        if self.s0_mode not in ("pad", "achievable"):
+            raise VoxgraspError(f"s0_mode must be 'pad' (the paper) or 'achievable', got {self.s0_mode!r}")
 
     def weights(self) -> dict[str, float]:
         """Weight per term name."""

@@ -214,8 +214,11 @@ def score_candidates(model: VoxelModel, cand: Candidates, config: PlanConfig) ->
     """
     shape = cand.reason.shape
     idx = np.flatnonzero(cand.reason == 0)  # the feasible candidates, as flat indices (faster than a mask)
+    contact = combine_contacts(cand.s1.ravel()[idx], cand.s2.ravel()[idx])
     s0 = config.objective.s0_fraction * config.hand.pad_area
-    f1 = f1_contact_area(combine_contacts(cand.s1.ravel()[idx], cand.s2.ravel()[idx]), s0)
+    if config.objective.s0_mode == "achievable" and len(idx):
+        s0 = min(s0, float(contact.max()))
+    f1 = f1_contact_area(contact, s0)
     f2 = np.empty(0)
     if len(idx):
         f2 = f2_gravity_balance(
