@@ -115,8 +115,7 @@ def jaw_can_hold(hand=None, *, pad_shifts: tuple = (0.0, 0.0125, 0.025), n_point
     from .voxel_model import build_voxel_model
 
     def holds(vertices: np.ndarray, faces: np.ndarray) -> bool:
-        obj = PlacedObject("", vertices, faces, ConvexParts((), (), "none"), np.eye(4))
-        cloud = observed_cloud(obj, n_points=n_points, seed=seed)
+        cloud = _visible_samples(vertices, faces, n_points=n_points, seed=seed)
         try:
             model = build_voxel_model(cloud, cfg.voxel)
         except VoxgraspError:
@@ -253,10 +252,17 @@ def observed_cloud(obj: PlacedObject, *, n_points: int = 10_000, seed: int = 0, 
         Leave out the points within 2 mm of the table whose normals point down.
     """
     rng = np.random.default_rng(seed)
-    cloud = sample_mesh(obj.vertices, obj.faces, n_points, rng=rng)
+    cloud = _visible_samples(obj.vertices, obj.faces, n_points=n_points, rng=rng, hide_underside=hide_underside)
+    if shape_error is not None:
+        cloud = apply_shape_error(cloud, shape_error, rng=rng)
+    return cloud
+
+
+def _visible_samples(vertices, faces, *, n_points: int, seed: int = 0, rng=None, hide_underside: bool = True) -> OrientedPoints:
+    """Area-uniform surface samples of a mesh resting on z = 0, without the underside on the table."""
+    rng = rng if rng is not None else np.random.default_rng(seed)
+    cloud = sample_mesh(vertices, faces, n_points, rng=rng)
     if hide_underside:
         keep = ~((cloud.points[:, 2] < 0.002) & (cloud.normals[:, 2] < -0.7))
         cloud = OrientedPoints(cloud.points[keep], cloud.normals[keep])
-    if shape_error is not None:
-        cloud = apply_shape_error(cloud, shape_error, rng=rng)
     return cloud
