@@ -149,6 +149,7 @@ def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(),
             rows.append({"object": o.name, "noise": config.noise, "error": str(exc).splitlines()[0], **{m: dict(failed) for m in methods}})
     summary = {"objects": len(rows), "noise": config.noise, "top_k": config.top_k, "seed": config.seed,
                "pad_shifts_m": list(config.plan.search.pad_shifts), "objective": config.plan.objective.form,
+               "s0_mode": config.plan.objective.s0_mode,
                "resting_pose": sorted({getattr(o, "pose", "lowest") for o in objects}),
                "wall_s": round(time.perf_counter() - t0, 2)}
     for m in methods:
@@ -170,7 +171,7 @@ def report_markdown(report: dict) -> str:
     k = s["top_k"]
     methods = [m for m in s if isinstance(s[m], dict) and "top1_success" in s[m]]
     lines = [f"# Evaluation — noise: {s['noise']}, top-K = {k}, seed {s['seed']}, {s['objects']} objects, pad shifts {s.get('pad_shifts_m', [0.0])} m, "
-             f"objective {s.get('objective', 'sum')}, resting pose {', '.join(s.get('resting_pose', ['lowest']))}", "",
+             f"objective {s.get('objective', 'sum')} (S0: {s.get('s0_mode', 'pad')}), resting pose {', '.join(s.get('resting_pose', ['lowest']))}", "",
              "| method | top-1 success | top-K mean success |", "|---|---:|---:|"]
     for m in methods:
         lines.append(f"| {m} | {100 * s[m]['top1_success']:.1f} % | {100 * s[m]['topk_mean']:.1f} % |")

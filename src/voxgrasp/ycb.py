@@ -106,13 +106,12 @@ def jaw_can_hold(hand=None, *, pad_shifts: tuple = (0.0, 0.0125, 0.025), n_point
     hand : HandConfig, optional
         The jaw (default :class:`voxgrasp.hand.HandConfig`).
     """
-    from .grasp_search import SearchConfig
+    from .grasp_search import SearchConfig, search_candidates
     from .hand import HandConfig
     from .planner import PlanConfig
+    from .voxel_model import build_voxel_model
 
     cfg = PlanConfig(hand=hand if hand is not None else HandConfig(), search=SearchConfig(pad_shifts=pad_shifts))
-    from .grasp_search import search_candidates
-    from .voxel_model import build_voxel_model
 
     def holds(vertices: np.ndarray, faces: np.ndarray) -> bool:
         cloud = _visible_samples(vertices, faces, n_points=n_points, seed=seed)
