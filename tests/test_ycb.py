@@ -50,7 +50,7 @@ def test_stable_faces_of_a_box_and_their_tipping_angles():
     from voxgrasp.ycb import stable_faces
 
     a, b, c = 0.04, 0.12, 0.09
-    v, f = _box_mesh((a, b, c))
+    v, _ = _box_mesh((a, b, c))
     faces = stable_faces(v, np.zeros(3))
     assert len(faces) == 6
     heights = sorted(round(h, 6) for h, _, _ in faces)

@@ -138,7 +138,7 @@ def stable_faces(vertices: np.ndarray, com: np.ndarray, *, contact_tolerance: fl
         cut into several small facets; it still stands on the whole side).
     """
     import trimesh
-    from scipy.spatial import ConvexHull
+    from scipy.spatial import ConvexHull, QhullError
 
     hull = trimesh.Trimesh(vertices, process=True).convex_hull
     groups = [list(f) for f in hull.facets] + [[i] for i in np.setdiff1d(np.arange(len(hull.faces)), np.concatenate(hull.facets) if len(hull.facets) else [])]
@@ -158,7 +158,7 @@ def stable_faces(vertices: np.ndarray, com: np.ndarray, *, contact_tolerance: fl
             continue
         try:
             eq = ConvexHull(uv).equations  # a·x + b·y + c <= 0 inside, (a, b) unit
-        except Exception:
+        except QhullError:  # a degenerate (collinear) facet
             continue
         if float(-eq[:, 2].max()) < -1e-9:  # distance from the projection (the origin) to the nearest edge line
             continue  # the centre of mass is outside: the object would roll off this face
@@ -166,7 +166,7 @@ def stable_faces(vertices: np.ndarray, com: np.ndarray, *, contact_tolerance: fl
         uv = np.stack([(near - proj) @ e1, (near - proj) @ e2], axis=1)
         try:
             margin = max(float(-ConvexHull(uv).equations[:, 2].max()), 0.0)
-        except Exception:
+        except QhullError:  # the support is a line: it tips at once
             margin = 0.0
         out.append((float(h), n, float(np.arctan2(margin, h))))
     out.sort(key=lambda t: t[0])
