@@ -79,7 +79,8 @@ def test_holdable_pose_keeps_a_pose_the_jaw_fits_and_refuses_a_tippy_one():
     import trimesh
 
     v, f = _box_mesh((0.03, 0.12, 0.06))  # the paper's box: held lying down already
-    assert (place_mesh("box", v, f, pose="holdable").vertices.max(0) - place_mesh("box", v, f).vertices.min(0))[2] == pytest.approx(0.03)
+    held = place_mesh("box", v, f, pose="holdable")
+    assert (held.vertices.max(0) - held.vertices.min(0))[2] == pytest.approx(0.03)
     disc = trimesh.creation.cylinder(radius=0.13, height=0.02, sections=64)  # a plate: on its rim it tips at 4 deg
     d = place_mesh("disc", np.asarray(disc.vertices), np.asarray(disc.faces), pose="holdable")
     assert (d.vertices.max(0) - d.vertices.min(0))[2] == pytest.approx(0.02)  # stays flat

@@ -262,16 +262,16 @@ def _placed(task: BatchTask, config: BatchConfig):
     """The object resting on the table, for the judge."""
     import numpy as np
 
-    from .ycb import jaw_can_hold, load_ycb, place_mesh
+    from .ycb import load_ycb, place_mesh
 
-    holds = jaw_can_hold(config.plan.hand) if config.pose == "holdable" else None
+    hand = config.plan.hand
     if task.kind == "ycb":
-        return load_ycb(task.ref, pose=config.pose, holds=holds)
+        return load_ycb(task.ref, pose=config.pose, hand=hand)
     if task.kind == "object":
         from .objects import paper_mesh
 
         v, f = paper_mesh(task.ref)
-        return place_mesh(task.ref, v, f, pose=config.pose, holds=holds)
+        return place_mesh(task.ref, v, f, pose=config.pose, hand=hand)
     path = Path(task.ref)
     if path.suffix.lower() not in MESH_EXTENSIONS:
         raise VoxgraspError(f"{path}: evaluate needs a mesh ({', '.join(MESH_EXTENSIONS)}), not a point cloud")
@@ -286,7 +286,7 @@ def _placed(task: BatchTask, config: BatchConfig):
     if not len(faces):
         raise VoxgraspError(f"{path}: holds no triangles")
     scale = {"m": 1.0, "cm": 0.01, "mm": 0.001}[config.units]
-    return place_mesh(path.stem, np.asarray(mesh.vertices, float) * scale, faces, pose=config.pose, holds=holds)
+    return place_mesh(path.stem, np.asarray(mesh.vertices, float) * scale, faces, pose=config.pose, hand=hand)
 
 
 def _observed(task: BatchTask, config: BatchConfig):
@@ -303,11 +303,10 @@ def _observed(task: BatchTask, config: BatchConfig):
         from .objects import make_object
 
         return make_object(task.ref, seed=config.seed, shape_error=se)
-    from .ycb import jaw_can_hold, load_ycb, observed_cloud
+    from .ycb import load_ycb, observed_cloud
 
-    holds = jaw_can_hold(config.plan.hand) if config.pose == "holdable" else None
-    return observed_cloud(load_ycb(task.ref, pose=config.pose, holds=holds), n_points=config.n_points, seed=config.seed,
-                          shape_error=se)
+    return observed_cloud(load_ycb(task.ref, pose=config.pose, hand=config.plan.hand), n_points=config.n_points,
+                          seed=config.seed, shape_error=se)
 
 
 def _plan_result(task: BatchTask, config: BatchConfig) -> dict:

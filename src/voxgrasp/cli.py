@@ -430,15 +430,12 @@ def _eval_objects(spec: list[str], limit: int | None, progress: bool, pose: str 
     ycb = set(ycb_names())
     from .progress import track
 
-    from .ycb import jaw_can_hold
-
-    holds = jaw_can_hold(hand) if pose == "holdable" else None
     for token in track(names, "loading objects (convex decomposition, cached)", enabled=progress):
         if token in ycb:
-            placed.append(load_ycb(token, pose=pose, holds=holds))
+            placed.append(load_ycb(token, pose=pose, hand=hand))
         elif token in OBJECTS:
             v, f = paper_mesh(token)
-            placed.append(place_mesh(token, v, f, pose=pose, holds=holds))
+            placed.append(place_mesh(token, v, f, pose=pose, hand=hand))
         elif Path(token).exists():
             import trimesh
 
@@ -448,7 +445,7 @@ def _eval_objects(spec: list[str], limit: int | None, progress: bool, pose: str 
                 raise VoxgraspError(f"{token}: cannot read mesh ({type(exc).__name__})") from None
             if not len(getattr(m, "faces", [])):
                 raise VoxgraspError(f"{token}: holds no triangles")
-            placed.append(place_mesh(Path(token).stem, np.asarray(m.vertices), np.asarray(m.faces), pose=pose, holds=holds))
+            placed.append(place_mesh(Path(token).stem, np.asarray(m.vertices), np.asarray(m.faces), pose=pose, hand=hand))
         else:
             raise VoxgraspError(f"unknown object {token!r}: not a YCB name (`voxgrasp evaluate --list`), a built-in object or a mesh file")
     return placed

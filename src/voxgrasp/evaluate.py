@@ -141,7 +141,7 @@ def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(),
     objects = list(objects)
     methods = ["voxgrasp", "random", "topdown"] + list(external or {})
     rows = []
-    for o in track(list(objects), "evaluate", enabled=progress):
+    for o in track(objects, "evaluate", enabled=progress):
         try:
             rows.append(evaluate_object(o, config, external=external))
         except (VoxgraspError, ValueError) as exc:  # one bad object is recorded, the rest go on

@@ -220,20 +220,22 @@ def _rest_on(vertices: np.ndarray, normal: np.ndarray) -> np.ndarray:
 
 
 def place_mesh(name: str, vertices: np.ndarray, faces: np.ndarray, *, parts: ConvexParts | None = None,
-               pose: str = "lowest", holds=None) -> PlacedObject:
-    """Decompose (cached) and put a mesh in its resting pose (``pose``, ``holds``: see :func:`resting_transform`)."""
+               pose: str = "lowest", hand=None) -> PlacedObject:
+    """Decompose (cached) and put a mesh in its resting pose (``pose``: see :func:`resting_transform`; ``"holdable"``
+    asks :func:`jaw_can_hold` with ``hand``, default :class:`~voxgrasp.hand.HandConfig`)."""
     parts = parts if parts is not None else convex_parts(vertices, faces)
     com, _ = parts.inertia(1.0)
+    holds = jaw_can_hold(hand) if pose == "holdable" else None
     T = resting_transform(vertices, com, pose=pose, faces=np.asarray(faces), holds=holds)
     R, t = T[:3, :3], T[:3, 3]
     moved = ConvexParts(tuple(v @ R.T + t for v in parts.vertices), parts.faces, parts.source)
     return PlacedObject(name, vertices @ R.T + t, np.asarray(faces), moved, np.linalg.inv(T), pose)
 
 
-def load_ycb(name: str, *, pose: str = "lowest", holds=None) -> PlacedObject:
-    """A YCB object in its resting pose (see :func:`resting_transform`), with its (cached) convex parts."""
+def load_ycb(name: str, *, pose: str = "lowest", hand=None) -> PlacedObject:
+    """A YCB object in its resting pose (see :func:`place_mesh`), with its (cached) convex parts."""
     mesh = _load_mesh(name)
-    return place_mesh(name, np.asarray(mesh.vertices), np.asarray(mesh.faces), pose=pose, holds=holds)
+    return place_mesh(name, np.asarray(mesh.vertices), np.asarray(mesh.faces), pose=pose, hand=hand)
 
 
 def observed_cloud(obj: PlacedObject, *, n_points: int = 10_000, seed: int = 0, shape_error: ShapeError | None = None,
