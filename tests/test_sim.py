@@ -45,6 +45,14 @@ def test_coulomb_squeeze_threshold(box_parts):
     assert abs((lo + hi) / 2 - theory) <= 0.2 * theory
 
 
+def test_torsional_friction_reaches_every_contact_geom(box_parts):
+    j = Judge(box_parts, config=TrialConfig(torsional_friction=0.0125))
+    assert np.allclose(j.model.geom_friction[:, 1], 0.0125)
+    assert np.allclose(j.model.geom_friction[:, 0], 0.8)
+    with pytest.raises(VoxgraspError, match="torsional"):
+        TrialConfig(torsional_friction=-0.001)
+
+
 def test_a_grasp_beside_the_object_fails(box_parts):
     r = Judge(box_parts).trial(top_grasp(y=0.15), 0.030)
     assert not r.success and r.reason == "not_lifted"

@@ -58,6 +58,12 @@ class TrialConfig:
         Object mass, kg (default 0.2).
     friction : float
         Sliding friction coefficient between pads, object and table (default 0.8).
+    torsional_friction : float
+        MuJoCo's torsional friction of each contact point, m: the largest twisting moment
+        about the contact normal is this times the normal force (default 0.005, a soft
+        contact patch of about 6 mm radius at μ 0.8).  With the one to four contact
+        points MuJoCo makes per pad, this is what resists the gravity torque about the
+        grasp axis of a grasp held far from the centre of mass.
     squeeze_force : float
         Force cap of each finger's servo, N (default 10).
     close_speed : float
@@ -79,6 +85,7 @@ class TrialConfig:
 
     mass: float = 0.2
     friction: float = 0.8
+    torsional_friction: float = 0.005
     squeeze_force: float = 10.0
     close_speed: float = 0.2
     approach_time: float = 0.2
@@ -95,6 +102,8 @@ class TrialConfig:
     def __post_init__(self) -> None:
         if self.mass <= 0 or self.friction <= 0 or self.squeeze_force <= 0 or self.timestep <= 0:
             raise VoxgraspError("mass, friction, squeeze force and timestep must be positive")
+        if self.torsional_friction < 0:
+            raise VoxgraspError("torsional friction must be non-negative, in metres")
 
 
 @dataclass(frozen=True)
@@ -155,7 +164,7 @@ def build_model_xml(parts: ConvexParts, hand: HandConfig, config: TrialConfig) -
   <compiler angle="radian" autolimits="true" inertiafromgeom="false"/>
   <option timestep="{config.timestep}" integrator="implicitfast" cone="elliptic" impratio="10"/>
   <default>
-    <geom condim="4" friction="{mu} 0.005 0.0001" solref="0.004 1" solimp="0.95 0.99 0.001"/>
+    <geom condim="4" friction="{mu} {config.torsional_friction} 0.0001" solref="0.004 1" solimp="0.95 0.99 0.001"/>
   </default>
   <asset>
     {''.join(assets)}
