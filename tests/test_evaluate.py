@@ -52,3 +52,53 @@ def test_report_files_with_success_bars(tmp_path, smoke_report):
     assert [p.name for p in paths] == ["evaluate-paper.json", "evaluate-paper.md", "evaluate-paper.png"]
     assert paths[2].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and paths[2].stat().st_size > 10_000
     assert json.loads(paths[0].read_text())["summary"]["objects"] == 3
+
+
+def _fake_report(seed, held):
+    """An evaluation of len(held) objects whose voxgrasp top-1 held as given (top-K = 2)."""
+    rows = []
+    for i, h in enumerate(held):
+        rows.append({"object": f"obj{i}", "noise": "paper", "plan_s": 0.01 * (seed + 1), "feasible": 10,
+                     "voxgrasp": {"top1": h, "topk_rate": 1.0 if h else 0.5, "trials": 2, "failures": {} if h else {"not_lifted": 1}},
+                     "random": {"top1": True, "topk_rate": 0.5, "trials": 2, "failures": {"dropped": 1}},
+                     "topdown": {"top1": False, "topk_rate": 0.0, "trials": 1, "failures": {"not_lifted": 1}}})
+    summary = {"objects": len(rows), "noise": "paper", "top_k": 2, "seed": seed, "wall_s": 1.0,
+               "voxgrasp_failures": {"not_lifted": sum(not h for h in held)}}
+    for m in ("voxgrasp", "random", "topdown"):
+        summary[m] = {"top1_success": sum(r[m]["top1"] for r in rows) / len(rows),
+                      "topk_mean": sum(r[m]["topk_rate"] for r in rows) / len(rows)}
+    return {"rows": rows, "summary": summary}
+
+
+def test_combine_seeds_means_ranges_and_per_object_shares():
+    from voxgrasp.errors import VoxgraspError
+    from voxgrasp.evaluate import combine_seeds
+
+    runs = [_fake_report(0, [True, True, False, True]), _fake_report(1, [True, False, False, True]), _fake_report(2, [True, True, True, True])]
+    c = combine_seeds(runs)
+    v = c["summary"]["voxgrasp"]
+    assert c["summary"]["seeds"] == [0, 1, 2]
+    assert v["top1_per_seed"] == [0.75, 0.5, 1.0] and v["top1_min"] == 0.5 and v["top1_max"] == 1.0
+    assert v["top1_success"] == pytest.approx(0.75)
+    assert v["topk_mean"] == pytest.approx(((3.5 + 3.0 + 4.0) / 4) / 3)
+    assert [r["voxgrasp"]["top1"] for r in c["rows"]] == pytest.approx([1.0, 2 / 3, 1 / 3, 1.0])
+    assert c["rows"][2]["voxgrasp"]["failures"] == {"not_lifted": 2}
+    assert c["summary"]["voxgrasp_failures"] == {"not_lifted": 3}
+    md = report_markdown(c)
+    assert "seeds 0, 1, 2" in md and "75.0 % [50.0–100.0]" in md and "| obj2 | 20 | 1/3 |" in md
+    json.dumps(c)
+    with pytest.raises(VoxgraspError, match="same objects"):
+        combine_seeds([runs[0], _fake_report(1, [True])])
+    with pytest.raises(VoxgraspError, match="no evaluations"):
+        combine_seeds([])
+
+
+def test_cli_seeds(tmp_path, capsys):
+    assert main(["evaluate", "014_lemon", "--seeds", "0"]) == 2
+    assert "--seeds must be at least 1" in capsys.readouterr().err
+    code = main(["-q", "evaluate", "014_lemon", "058_golf_ball", "--top", "1", "--seeds", "2", "--out", str(tmp_path)])
+    assert code == 0
+    rep = json.loads((tmp_path / "evaluate-paper.json").read_text())
+    assert rep["summary"]["seeds"] == [0, 1] and len(rep["runs"]) == 2
+    assert [r["summary"]["seed"] for r in rep["runs"]] == [0, 1]
+    assert "seeds 0, 1" in (tmp_path / "evaluate-paper.md").read_text()

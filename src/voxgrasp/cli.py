@@ -453,7 +453,7 @@ def _eval_objects(spec: list[str], limit: int | None, progress: bool, pose: str 
 
 def cmd_evaluate(args) -> int:
 
-    from .evaluate import EvalConfig, evaluate, report_markdown, write_report
+    from .evaluate import EvalConfig, combine_seeds, evaluate, report_markdown, write_report
     from .progress import wants_progress
     from .ycb import graspable_names, ycb_names
 
@@ -462,6 +462,8 @@ def cmd_evaluate(args) -> int:
         for n in ycb_names():
             print(f"{n:<28} {'graspable' if n in ok else 'no side under 80 mm'}")
         return 0
+    if args.seeds < 1:
+        raise VoxgraspError(f"--seeds must be at least 1, got {args.seeds}")
     show = wants_progress(quiet=args.quiet, json_output=args.json)
     plan_cfg = _plan_config(args)
     objects = _eval_objects(args.objects or ["ycb"], args.limit, show, pose=args.pose, hand=plan_cfg.hand)
@@ -469,8 +471,9 @@ def cmd_evaluate(args) -> int:
         raise VoxgraspError("no objects to evaluate")
     reports = {}
     for noise in (["paper", "none"] if args.noise == "both" else [args.noise]):
-        cfg = EvalConfig(top_k=args.top, noise=noise, seed=args.seed, plan=plan_cfg)
-        rep = evaluate(objects, cfg, progress=show)
+        runs = [evaluate(objects, EvalConfig(top_k=args.top, noise=noise, seed=args.seed + i, plan=plan_cfg), progress=show)
+                for i in range(args.seeds)]
+        rep = runs[0] if len(runs) == 1 else combine_seeds(runs)
         reports[noise] = rep
         if args.out:
             paths = write_report(rep, args.out, f"evaluate-{noise}" + (f"-{args.tag}" if args.tag else ""))
@@ -684,6 +687,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--noise", default="paper", choices=["paper", "none", "both"], help="shape error of the observed cloud")
     s.add_argument("--top", type=int, default=5, help="grasps simulated per planner (top-K)")
     s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--seeds", type=int, default=1,
+                   help="run seeds SEED … SEED+N-1 (another cloud, shape error and random draw each) and report their mean and range")
     s.add_argument("--limit", type=int, help="only the first N objects")
     s.add_argument("--hand", help="hand TOML file or preset (paper, katana)")
     s.add_argument("--pad-shifts", help="pad centre positions back from P1, metres (default 0: the paper's pad centred on P1)")

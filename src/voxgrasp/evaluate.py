@@ -37,7 +37,7 @@ from .shape_error import PAPER_SHAPE_ERROR
 from .sim import Judge, TrialConfig
 from .ycb import PlacedObject, observed_cloud
 
-__all__ = ["EvalConfig", "ExternalPlanner", "topdown_baseline", "evaluate_object", "evaluate", "report_markdown"]
+__all__ = ["EvalConfig", "ExternalPlanner", "topdown_baseline", "evaluate_object", "evaluate", "combine_seeds", "report_markdown"]
 
 ExternalPlanner = Callable[[OrientedPoints], Sequence[tuple[np.ndarray, float | None]]]
 
@@ -165,11 +165,82 @@ def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(),
     return {"rows": rows, "summary": summary}
 
 
+def combine_seeds(reports: Sequence[dict]) -> dict:
+    """Combine evaluations of the same objects run with different seeds.
+
+    Each seed draws another observed cloud (and another shape error) and another
+    random baseline, so a single seed's rates move by a few points; the combined
+    report gives each method's mean over the seeds with the lowest and highest
+    seed, and per object the share of seeds whose top-1 grasp held.
+
+    Parameters
+    ----------
+    reports : sequence of dict
+        From :func:`evaluate`, one per seed, same objects in the same order.
+
+    Returns
+    -------
+    dict
+        ``{"rows", "summary", "runs"}``: rows and summary shaped like one
+        evaluation's (``top1`` per object is then the fraction of seeds held,
+        ``topk_rate`` the mean), ``summary["seeds"]`` the seeds,
+        ``summary[method]`` also ``top1_min``/``top1_max``/``topk_min``/``topk_max``
+        and ``top1_per_seed``/``topk_per_seed``; ``runs`` the reports themselves.
+    """
+    reports = list(reports)
+    if not reports:
+        raise VoxgraspError("no evaluations to combine")
+    names = [r["object"] for r in reports[0]["rows"]]
+    if any([r["object"] for r in rep["rows"]] != names for rep in reports):
+        raise VoxgraspError("the evaluations to combine must cover the same objects in the same order")
+    first = reports[0]["summary"]
+    methods = [m for m in first if isinstance(first[m], dict) and "top1_success" in first[m]]
+    summary = {key: first[key] for key in first if key not in methods and key not in ("seed", "wall_s", "voxgrasp_failures")}
+    summary["seeds"] = [rep["summary"]["seed"] for rep in reports]
+    summary["wall_s"] = round(sum(rep["summary"]["wall_s"] for rep in reports), 2)
+    for m in methods:
+        t1 = [rep["summary"][m]["top1_success"] for rep in reports]
+        tk = [rep["summary"][m]["topk_mean"] for rep in reports]
+        summary[m] = {"top1_success": float(np.mean(t1)), "top1_min": min(t1), "top1_max": max(t1), "top1_per_seed": t1,
+                      "topk_mean": float(np.mean(tk)), "topk_min": min(tk), "topk_max": max(tk), "topk_per_seed": tk}
+    fails: dict[str, int] = {}
+    for rep in reports:
+        for k, v in rep["summary"]["voxgrasp_failures"].items():
+            fails[k] = fails.get(k, 0) + v
+    summary["voxgrasp_failures"] = fails
+    rows = []
+    for i, name in enumerate(names):
+        per = [rep["rows"][i] for rep in reports]
+        row: dict = {"object": name, "noise": per[0]["noise"], "plan_s": float(np.median([r.get("plan_s", np.nan) for r in per])),
+                     "feasible": [r.get("feasible") for r in per]}
+        for m in methods:
+            f: dict[str, int] = {}
+            for r in per:
+                for k, v in r[m]["failures"].items():
+                    f[k] = f.get(k, 0) + v
+            row[m] = {"top1": float(np.mean([r[m]["top1"] for r in per])), "topk_rate": float(np.mean([r[m]["topk_rate"] for r in per])),
+                      "trials": sum(r[m]["trials"] for r in per), "failures": f}
+        errors = [r["error"] for r in per if "error" in r]
+        if errors:
+            row["error"] = errors[0]
+        rows.append(row)
+    return {"rows": rows, "summary": summary, "runs": reports}
+
+
+def _held(top1, seeds: int) -> str:
+    if seeds == 1:
+        return "✓" if top1 else "✗"
+    return f"{int(round(float(top1) * seeds))}/{seeds}"
+
+
 def report_markdown(report: dict) -> str:
-    """The evaluation as markdown tables."""
+    """The evaluation as markdown tables (one seed, or several combined by :func:`combine_seeds`)."""
     s = report["summary"]
     k = s["top_k"]
     methods = [m for m in s if isinstance(s[m], dict) and "top1_success" in s[m]]
+    seeds = s.get("seeds", [s.get("seed", 0)])
+    if len(seeds) > 1:
+        return _seeds_markdown(report, methods, seeds)
     lines = [f"# Evaluation — noise: {s['noise']}, top-K = {k}, seed {s['seed']}, {s['objects']} objects, pad shifts {s.get('pad_shifts_m', [0.0])} m, "
              f"objective {s.get('objective', 'sum')} (S0: {s.get('s0_mode', 'pad')}), resting pose {', '.join(s.get('resting_pose', ['lowest']))}", "",
              "| method | top-1 success | top-K mean success |", "|---|---:|---:|"]
@@ -184,6 +255,29 @@ def report_markdown(report: dict) -> str:
         v = r["voxgrasp"]
         lines.append(f"| {r['object']} | {1000 * r.get('plan_s', float('nan')):.0f} | {'✓' if v['top1'] else '✗'} | {100 * v['topk_rate']:.0f} % | "
                      f"{100 * r['random']['topk_rate']:.0f} % | {'✓' if r['topdown']['top1'] else '✗'} | {v['failures'] or ''} |")
+    return "\n".join(lines) + "\n"
+
+
+def _seeds_markdown(report: dict, methods: list, seeds: list) -> str:
+    s = report["summary"]
+    n = len(seeds)
+    lines = [f"# Evaluation — noise: {s['noise']}, top-K = {s['top_k']}, seeds {', '.join(map(str, seeds))}, {s['objects']} objects, "
+             f"pad shifts {s.get('pad_shifts_m', [0.0])} m, objective {s.get('objective', 'sum')} (S0: {s.get('s0_mode', 'pad')}), "
+             f"resting pose {', '.join(s.get('resting_pose', ['lowest']))}", "",
+             f"Mean over {n} seeds (each seed: another observed cloud and shape error, another random draw), lowest–highest seed in brackets.", "",
+             "| method | top-1 success | top-K mean success | top-1 per seed | top-K per seed |", "|---|---:|---:|---|---|"]
+    pct = lambda xs: ", ".join(f"{100 * x:.1f}" for x in xs)  # noqa: E731
+    for m in methods:
+        q = s[m]
+        lines.append(f"| {m} | {100 * q['top1_success']:.1f} % [{100 * q['top1_min']:.1f}–{100 * q['top1_max']:.1f}] | "
+                     f"{100 * q['topk_mean']:.1f} % [{100 * q['topk_min']:.1f}–{100 * q['topk_max']:.1f}] | {pct(q['top1_per_seed'])} | {pct(q['topk_per_seed'])} |")
+    lines += ["", f"voxgrasp failures by reason, all seeds: {s['voxgrasp_failures'] or 'none'}", "",
+              f"| object | plan ms (median) | voxgrasp top-1 held | voxgrasp top-K | random top-K | top-down held | voxgrasp failures (all seeds) |",
+              "|---|---:|:---:|---:|---:|:---:|---|"]
+    for r in report["rows"]:
+        v = r["voxgrasp"]
+        lines.append(f"| {r['object']} | {1000 * r.get('plan_s', float('nan')):.0f} | {_held(v['top1'], n)} | {100 * v['topk_rate']:.0f} % | "
+                     f"{100 * r['random']['topk_rate']:.0f} % | {_held(r['topdown']['top1'], n)} | {v['failures'] or ''} |")
     return "\n".join(lines) + "\n"
 
 

@@ -300,7 +300,8 @@ def plot_success_rates(report: dict, path: str | os.PathLike, *, size_px: tuple[
     ax.set_ylabel("success [%] (top-K; top-down: its one grasp)")
     ax.set_ylim(0, 105)
     s = report["summary"]
-    ax.set_title(f"lift-and-shake success, noise: {s['noise']}, top-K = {s['top_k']}")
+    seeds = s.get("seeds", [])
+    ax.set_title(f"lift-and-shake success, noise: {s['noise']}, top-K = {s['top_k']}" + (f", mean of {len(seeds)} seeds" if len(seeds) > 1 else ""))
     ax.legend(loc="lower left", fontsize=8)
     fig.tight_layout()
     _save(fig, path)
