@@ -102,3 +102,23 @@ def test_cli_seeds(tmp_path, capsys):
     assert rep["summary"]["seeds"] == [0, 1] and len(rep["runs"]) == 2
     assert [r["summary"]["seed"] for r in rep["runs"]] == [0, 1]
     assert "seeds 0, 1" in (tmp_path / "evaluate-paper.md").read_text()
+
+
+def test_oracle_is_at_least_the_top1_and_names_the_first_held_rank():
+    from voxgrasp.evaluate import evaluate_object
+
+    obj = load_ycb("014_lemon")
+    row = evaluate_object(obj, EvalConfig(top_k=1, noise="paper", seed=0, oracle=3))
+    o, v = row["oracle"], row["voxgrasp"]
+    assert 1 <= o["trials"] <= 3 and v["trials"] == 1
+    assert o["top1"] >= v["top1"]
+    if v["top1"]:
+        assert o["first_held_rank"] == 1
+    assert o["top1"] == (o["first_held_rank"] is not None)
+    # the oracle's ranked grasps start with voxgrasp's own: same first trial
+    assert row["voxgrasp"]["topk_rate"] == (1.0 if o["first_held_rank"] == 1 else 0.0)
+    with pytest.raises(Exception, match="oracle"):
+        EvalConfig(oracle=-1)
+    rep = evaluate([obj], EvalConfig(top_k=1, oracle=2))
+    assert "oracle" in rep["summary"] and rep["summary"]["oracle_n"] == 2
+    assert "first held rank" in report_markdown(rep)

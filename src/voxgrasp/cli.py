@@ -471,7 +471,7 @@ def cmd_evaluate(args) -> int:
         raise VoxgraspError("no objects to evaluate")
     reports = {}
     for noise in (["paper", "none"] if args.noise == "both" else [args.noise]):
-        runs = [evaluate(objects, EvalConfig(top_k=args.top, noise=noise, seed=args.seed + i, plan=plan_cfg), progress=show)
+        runs = [evaluate(objects, EvalConfig(top_k=args.top, noise=noise, seed=args.seed + i, oracle=args.oracle, plan=plan_cfg), progress=show)
                 for i in range(args.seeds)]
         rep = runs[0] if len(runs) == 1 else combine_seeds(runs)
         reports[noise] = rep
@@ -689,6 +689,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--seeds", type=int, default=1,
                    help="run seeds SEED … SEED+N-1 (another cloud, shape error and random draw each) and report their mean and range")
+    s.add_argument("--oracle", type=int, default=0, metavar="N",
+                   help="also judge voxgrasp's N best distinct grasps: held if any holds (the ceiling of a better ranking)")
     s.add_argument("--limit", type=int, help="only the first N objects")
     s.add_argument("--hand", help="hand TOML file or preset (paper, katana)")
     s.add_argument("--pad-shifts", help="pad centre positions back from P1, metres (default 0: the paper's pad centred on P1)")

@@ -55,6 +55,11 @@ class EvalConfig:
     seed : int
     n_points : int
         Samples drawn from each mesh.
+    oracle : int
+        If positive, also judge voxgrasp's ``oracle`` best distinct grasps and record
+        whether *any* of them holds (method ``"oracle"``: its top-1 is that, its
+        top-K rate the share of the ``oracle`` grasps that hold): the most a better
+        ranking of the same candidates could reach.  Default 0 (off).
     plan : PlanConfig
     trial : TrialConfig
     """
@@ -63,6 +68,7 @@ class EvalConfig:
     noise: str = "paper"
     seed: int = 0
     n_points: int = 10_000
+    oracle: int = 0
     plan: PlanConfig = field(default_factory=PlanConfig)
     trial: TrialConfig = field(default_factory=TrialConfig)
 
@@ -71,6 +77,8 @@ class EvalConfig:
             raise VoxgraspError(f"noise must be 'paper' or 'none', got {self.noise!r}")
         if self.top_k < 1:
             raise VoxgraspError("top_k must be at least 1")
+        if self.oracle < 0:
+            raise VoxgraspError("oracle must be 0 (off) or a number of grasps")
 
 
 def topdown_baseline(cloud: OrientedPoints, hand) -> list[tuple[np.ndarray, float | None]]:
@@ -99,13 +107,19 @@ def evaluate_object(obj: PlacedObject, config: EvalConfig = EvalConfig(), *, ext
     se = PAPER_SHAPE_ERROR if config.noise == "paper" else None
     cloud = observed_cloud(obj, n_points=config.n_points, seed=config.seed, shape_error=se)
     t0 = time.perf_counter()
-    result = plan(cloud, config.plan, top=config.top_k)
+    # distinct grasps are picked greedily in rank order: the first top_k of more are the top_k
+    result = plan(cloud, config.plan, top=max(config.top_k, config.oracle))
     t_plan = time.perf_counter() - t0
     judge = Judge(obj.parts, config.plan.hand, config.trial)
     row: dict = {"object": obj.name, "noise": config.noise, "points": len(cloud), "plan_s": round(t_plan, 4),
                  "feasible": result.n_feasible, "convex_parts": len(obj.parts)}
-    ours = _trials(judge, [(g.hand2obj, g.width) for g in result.grasps])
+    ours = _trials(judge, [(g.hand2obj, g.width) for g in result.grasps[: config.top_k]])
     row["voxgrasp"] = _summary(ours, config.top_k)
+    if config.oracle:
+        more = result.grasps[: config.oracle]
+        trials = ours[: len(more)] + _trials(judge, [(g.hand2obj, g.width) for g in more[len(ours):]])
+        held = [i for i, r in enumerate(trials) if r.success]
+        row["oracle"] = dict(_summary(trials, len(trials) or 1), top1=bool(held), first_held_rank=held[0] + 1 if held else None)
     if not result.grasps:
         row["voxgrasp"]["why_none"] = result.why_none()
     rng = np.random.default_rng(config.seed)
@@ -139,7 +153,7 @@ def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(),
     """Evaluate many objects; return ``{"rows": [...], "summary": {...}}``."""
     t0 = time.perf_counter()
     objects = list(objects)
-    methods = ["voxgrasp", "random", "topdown"] + list(external or {})
+    methods = ["voxgrasp", "random", "topdown"] + list(external or {}) + (["oracle"] if config.oracle else [])
     rows = []
     for o in track(objects, "evaluate", enabled=progress):
         try:
@@ -147,7 +161,7 @@ def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(),
         except (VoxgraspError, ValueError) as exc:  # one bad object is recorded, the rest go on
             failed = {"top1": False, "topk_rate": 0.0, "trials": 0, "failures": {"error": 1}, "trial_s": None}
             rows.append({"object": o.name, "noise": config.noise, "error": str(exc).splitlines()[0], **{m: dict(failed) for m in methods}})
-    summary = {"objects": len(rows), "noise": config.noise, "top_k": config.top_k, "seed": config.seed,
+    summary = {"objects": len(rows), "noise": config.noise, "top_k": config.top_k, "seed": config.seed, "oracle_n": config.oracle,
                "pad_shifts_m": list(config.plan.search.pad_shifts), "objective": config.plan.objective.form,
                "s0_mode": config.plan.objective.s0_mode,
                "resting_pose": sorted({getattr(o, "pose", "lowest") for o in objects}),
@@ -247,14 +261,20 @@ def report_markdown(report: dict) -> str:
     for m in methods:
         lines.append(f"| {m} | {100 * s[m]['top1_success']:.1f} % | {100 * s[m]['topk_mean']:.1f} % |")
     errors = [f"{r['object']}: {r['error']}" for r in report["rows"] if "error" in r]
+    oracle = "oracle" in methods
+    if oracle:
+        lines += ["", f"oracle: held if any of voxgrasp's {s.get('oracle_n', '?')} best distinct grasps holds (its top-K column: the share of "
+                  "them that hold) — the most a better ranking of the same candidates could reach."]
     lines += ["", f"voxgrasp failures by reason: {s['voxgrasp_failures'] or 'none'}", ""]
     if errors:
         lines += ["Objects that could not be evaluated: " + "; ".join(errors), ""]
-    lines += ["| object | plan ms | voxgrasp top-1 | voxgrasp top-K | random top-K | top-down | voxgrasp failures |", "|---|---:|:---:|---:|---:|:---:|---|"]
+    lines += ["| object | plan ms | voxgrasp top-1 | voxgrasp top-K | random top-K | top-down | voxgrasp failures |" + (" oracle: first held rank |" if oracle else ""),
+              "|---|---:|:---:|---:|---:|:---:|---|" + ("---:|" if oracle else "")]
     for r in report["rows"]:
         v = r["voxgrasp"]
+        extra = f" {r['oracle'].get('first_held_rank') or '–'} |" if oracle else ""
         lines.append(f"| {r['object']} | {1000 * r.get('plan_s', float('nan')):.0f} | {'✓' if v['top1'] else '✗'} | {100 * v['topk_rate']:.0f} % | "
-                     f"{100 * r['random']['topk_rate']:.0f} % | {'✓' if r['topdown']['top1'] else '✗'} | {v['failures'] or ''} |")
+                     f"{100 * r['random']['topk_rate']:.0f} % | {'✓' if r['topdown']['top1'] else '✗'} | {v['failures'] or ''} |{extra}")
     return "\n".join(lines) + "\n"
 
 
