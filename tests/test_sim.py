@@ -94,6 +94,16 @@ def test_decomposition_is_cached(tmp_path):
         np.testing.assert_array_equal(a, b)
 
 
+def test_decomposition_follows_the_surface_where_the_hull_does_not(tmp_path):
+    from voxgrasp.convex import ConvexParts, _hull, surface_deviation
+
+    v, f = paper_mesh("cylinders")  # two cylinders side by side: the hull bridges the gap between them
+    hull = ConvexParts(*map(lambda a: (a,), _hull(v)), "hull")
+    assert surface_deviation(hull, v, f)["max_m"] > 0.005
+    dev = surface_deviation(convex_parts(v, f, cache=tmp_path), v, f)
+    assert dev["p95_m"] <= 0.001 and dev["max_m"] <= 0.002
+
+
 def test_convex_mesh_is_its_own_hull(tmp_path, box_parts):
     assert box_parts.source == "hull" and len(box_parts) == 1
 

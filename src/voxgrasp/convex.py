@@ -24,9 +24,9 @@ from .errors import VoxgraspError
 
 log = logging.getLogger("voxgrasp")
 
-__all__ = ["ConvexParts", "convex_parts", "cache_dir"]
+__all__ = ["ConvexParts", "convex_parts", "cache_dir", "surface_deviation"]
 
-COACD_SETTINGS = {"threshold": 0.08, "max_convex_hull": 16, "resolution": 1000, "mcts_iterations": 40, "mcts_max_depth": 2, "preprocess_resolution": 40}
+COACD_SETTINGS = {"threshold": 0.04, "max_convex_hull": 32, "resolution": 1000, "mcts_iterations": 40, "mcts_max_depth": 2, "preprocess_resolution": 40}
 
 
 @dataclass(frozen=True, eq=False)
@@ -158,3 +158,44 @@ def convex_parts(vertices: np.ndarray, faces: np.ndarray, *, cache: Path | None 
     with atomic_write(path, "wb") as fh:
         np.savez(fh, n=len(parts), **{f"v{i}": v for i, (v, _) in enumerate(parts)}, **{f"f{i}": f for i, (_, f) in enumerate(parts)})
     return ConvexParts(tuple(v for v, _ in parts), tuple(f for _, f in parts), "coacd")
+
+
+def surface_deviation(parts: ConvexParts, vertices: np.ndarray, faces: np.ndarray, *, n_samples: int = 600, seed: int = 0) -> dict:
+    """How far the judge's collision shape strays from the mesh it stands for.
+
+    Points are sampled on every part's surface; those inside another part (to
+    within 0.5 mm: the cut faces between parts) are dropped, which leaves the
+    outer surface of the union, and each is measured to the nearest of 200,000
+    points sampled on the mesh (so distances under about 0.5 mm are noise).
+
+    Parameters
+    ----------
+    parts : ConvexParts
+    vertices : ndarray (V, 3)
+        The mesh, metres, in the frame of ``parts``.
+    faces : ndarray (F, 3) of int
+    n_samples : int
+        Points per part.
+    seed : int
+
+    Returns
+    -------
+    dict
+        ``median_m``, ``p95_m``, ``max_m``: distances of the union's outer surface from the mesh, metres.
+    """
+    import trimesh
+    from scipy.spatial import ConvexHull, cKDTree
+
+    mesh = trimesh.Trimesh(np.asarray(vertices, float), np.asarray(faces, np.int64), process=False)
+    tree = cKDTree(trimesh.sample.sample_surface(mesh, 200_000, seed=seed)[0])
+    samples = [trimesh.sample.sample_surface(trimesh.Trimesh(v, f, process=False), n_samples, seed=seed + 1 + i)[0]
+               for i, (v, f) in enumerate(zip(parts.vertices, parts.faces))]
+    pts = np.vstack(samples)
+    owner = np.repeat(np.arange(len(samples)), [len(x) for x in samples])
+    inner = np.zeros(len(pts), bool)
+    if len(samples) > 1:
+        for j, v in enumerate(parts.vertices):
+            eq = ConvexHull(v).equations
+            inner |= (pts @ eq[:, :3].T + eq[:, 3] < 5e-4).all(axis=1) & (owner != j)
+    d, _ = tree.query(pts[~inner])
+    return {"median_m": float(np.median(d)), "p95_m": float(np.percentile(d, 95)), "max_m": float(d.max())}
