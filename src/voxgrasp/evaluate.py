@@ -59,7 +59,8 @@ class EvalConfig:
         If positive, also judge voxgrasp's ``oracle`` best distinct grasps and record
         whether *any* of them holds (method ``"oracle"``: its top-1 is that, its
         top-K rate the share of the ``oracle`` grasps that hold): the most a better
-        ranking of the same candidates could reach.  Default 0 (off).
+        ranking of the same candidates could reach (the planning time then includes
+        picking that many distinct grasps).  Default 0 (off).
     plan : PlanConfig
     trial : TrialConfig
     """
