@@ -51,6 +51,8 @@ def test_torsional_friction_reaches_every_contact_geom(box_parts):
     assert np.allclose(j.model.geom_friction[:, 0], 0.8)
     with pytest.raises(VoxgraspError, match="torsional"):
         TrialConfig(torsional_friction=-0.001)
+    with pytest.raises(VoxgraspError, match="torsional"):
+        TrialConfig(torsional_friction=float("nan"))
 
 
 def test_a_grasp_beside_the_object_fails(box_parts):

@@ -102,7 +102,7 @@ class TrialConfig:
     def __post_init__(self) -> None:
         if self.mass <= 0 or self.friction <= 0 or self.squeeze_force <= 0 or self.timestep <= 0:
             raise VoxgraspError("mass, friction, squeeze force and timestep must be positive")
-        if self.torsional_friction < 0:
+        if not self.torsional_friction >= 0:  # also refuses NaN
             raise VoxgraspError("torsional friction must be non-negative, in metres")
 
 
