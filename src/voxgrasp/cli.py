@@ -453,6 +453,8 @@ def _eval_objects(spec: list[str], limit: int | None, progress: bool, pose: str 
 
 def cmd_evaluate(args) -> int:
 
+    from dataclasses import replace
+
     from .evaluate import EvalConfig, combine_seeds, evaluate, report_markdown, write_report
     from .progress import wants_progress
     from .ycb import graspable_names, ycb_names
@@ -466,13 +468,13 @@ def cmd_evaluate(args) -> int:
         raise VoxgraspError(f"--seeds must be at least 1, got {args.seeds}")
     show = wants_progress(quiet=args.quiet, json_output=args.json)
     plan_cfg = _plan_config(args)
+    base = EvalConfig(top_k=args.top, seed=args.seed, oracle=args.oracle, plan=plan_cfg)  # bad options fail before any loading
     objects = _eval_objects(args.objects or ["ycb"], args.limit, show, pose=args.pose, hand=plan_cfg.hand)
     if not objects:
         raise VoxgraspError("no objects to evaluate")
     reports = {}
     for noise in (["paper", "none"] if args.noise == "both" else [args.noise]):
-        runs = [evaluate(objects, EvalConfig(top_k=args.top, noise=noise, seed=args.seed + i, oracle=args.oracle, plan=plan_cfg), progress=show)
-                for i in range(args.seeds)]
+        runs = [evaluate(objects, replace(base, noise=noise, seed=args.seed + i), progress=show) for i in range(args.seeds)]
         rep = runs[0] if len(runs) == 1 else combine_seeds(runs)
         reports[noise] = rep
         if args.out:

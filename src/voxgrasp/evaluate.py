@@ -293,7 +293,7 @@ def _seeds_markdown(report: dict, methods: list, seeds: list) -> str:
         lines.append(f"| {m} | {100 * q['top1_success']:.1f} % [{100 * q['top1_min']:.1f}–{100 * q['top1_max']:.1f}] | "
                      f"{100 * q['topk_mean']:.1f} % [{100 * q['topk_min']:.1f}–{100 * q['topk_max']:.1f}] | {pct(q['top1_per_seed'])} | {pct(q['topk_per_seed'])} |")
     lines += ["", f"voxgrasp failures by reason, all seeds: {s['voxgrasp_failures'] or 'none'}", "",
-              f"| object | plan ms (median) | voxgrasp top-1 held | voxgrasp top-K | random top-K | top-down held | voxgrasp failures (all seeds) |",
+              "| object | plan ms (median) | voxgrasp top-1 held | voxgrasp top-K | random top-K | top-down held | voxgrasp failures (all seeds) |",
               "|---|---:|:---:|---:|---:|:---:|---|"]
     for r in report["rows"]:
         v = r["voxgrasp"]
