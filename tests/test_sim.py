@@ -119,3 +119,20 @@ def test_bad_meshes(tmp_path, caplog):
     with caplog.at_level(logging.WARNING, logger="voxgrasp"):
         convex_parts(v, f[:-2], cache=tmp_path)  # a box with one face missing
     assert "not watertight" in caplog.text
+
+
+def test_the_verdict_does_not_depend_on_where_the_mesh_frame_has_its_origin(box_parts):
+    # A heavy box held 30 mm off centre near its top edge turns in the hand as it is lifted.  The same scene with
+    # the geometry 25 cm from the object frame's origin must give the same lift: the judge measures the centre of
+    # mass (the frame's origin would swing up or down with the turn, by an amount that depends on that choice alone).
+    cfg = TrialConfig(mass=1.0)
+    lifts, turns = [], []
+    for t in (0.0, 0.25):
+        shifted = type(box_parts)(tuple(v + [0.0, t, 0.0] for v in box_parts.vertices), box_parts.faces, box_parts.source)
+        judge = Judge(shifted, config=cfg)
+        r = judge.trial(top_grasp(y=0.03 + t, z=0.055), 0.030)
+        lifts.append(r.lift)
+        w = abs(float(judge.data.qpos[judge._obj_qadr + 3]))
+        turns.append(np.degrees(2 * np.arccos(min(1.0, w))))
+    assert min(turns) > 2.0  # it did turn: the case exercises the difference
+    assert abs(lifts[0] - lifts[1]) < 1e-3

@@ -14,8 +14,11 @@ A trial (all defaults documented in :class:`TrialConfig`):
    capped at ``squeeze_force`` (so each pad presses with at most that force);
 5. the hand lifts ``lift_height`` (10 cm), holds, then shakes: a horizontal
    circle of radius ``shake_amplitude`` at ``shake_frequency``;
-6. success: the object is lifted (it rose at least ``lift_height - slip_tolerance``)
-   and both pads still touch it.
+6. success: the object is lifted (its centre of mass rose at least
+   ``lift_height - slip_tolerance``) and both pads still touch it.  The centre of
+   mass, not the origin of the object's frame: the verdict must not depend on
+   where a mesh happens to have its origin (an object that turns in the hand
+   would move its origin up or down by an amount set by that choice alone).
 
 The hand is a free body welded to a mocap target that follows the trajectory
 (a kinematically moved hand has no velocity, and friction would never grip);
@@ -116,7 +119,7 @@ class TrialResult:
     reason : str
         A key of ``FAIL_REASONS``.
     lift : float
-        How far the object rose, m.
+        How far the object's centre of mass rose, m.
     seconds : float
         Wall time of the trial.
     """
@@ -234,6 +237,7 @@ class Judge:
         self._table = gid("table")
         self._object_geoms = {i for i in range(m.ngeom) if m.geom_bodyid[i] == mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object")}
         self._obj_qadr = m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "object")]
+        self._obj_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object")
         self._f = [m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in ("f1", "f2")]
         self._hand_qadr = m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "hand")]
 
@@ -282,7 +286,7 @@ class Judge:
             pair = {g1, g2}
             if pair & self._hand_geoms and (pair & self._object_geoms or self._table in pair) and dist < -5e-4:
                 return TrialResult(False, "start_collision", 0.0, time.perf_counter() - t0)
-        z0 = float(d.qpos[self._obj_qadr + 2])
+        z0 = float(d.xipos[self._obj_body, 2])  # the centre of mass (see the module docstring)
         dt = cfg.timestep
         steps = lambda s: max(1, int(round(s / dt)))  # noqa: E731
         # approach
@@ -304,7 +308,8 @@ class Judge:
         top = p + np.array([0, 0, cfg.lift_height])
         for _ in range(steps(cfg.hold_time)):
             mj.mj_step(m, d)
-        lifted = float(d.qpos[self._obj_qadr + 2]) - z0
+        mj.mj_kinematics(m, d)  # xipos of the current qpos (mj_step leaves it one step behind)
+        lifted = float(d.xipos[self._obj_body, 2]) - z0
         if lifted < cfg.lift_height - cfg.slip_tolerance:
             return TrialResult(False, "not_lifted", lifted, time.perf_counter() - t0)
         # shake: a horizontal circle
@@ -318,7 +323,8 @@ class Judge:
         self._set_hand(top, R)
         for _ in range(steps(0.1)):
             mj.mj_step(m, d)
-        lifted = float(d.qpos[self._obj_qadr + 2]) - z0
+        mj.mj_kinematics(m, d)  # xipos of the current qpos (mj_step leaves it one step behind)
+        lifted = float(d.xipos[self._obj_body, 2]) - z0
         touching = set()
         for g1, g2, _ in self._contacts():
             pair = {g1, g2}
