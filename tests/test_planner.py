@@ -110,6 +110,33 @@ def test_achievable_s0_counts_the_best_contact_of_a_thin_object_as_enough():
     assert spread(ach) < spread(paper)
 
 
+def test_continuous_f1_takes_the_bonus_off_the_single_largest_contact_of_a_thin_object():
+    # with the achievable S0 on a 12 mm bar only the largest contact has F1 = 1 (eq. 2 jumps from e to 1 there);
+    # the continuous form divides every other F1 by e, so in the log form those grasps gain exactly w1 on it
+    rng = np.random.default_rng(0)
+    bar = dense_box((0.02, 0.16, 0.012), 60_000, rng, centre=(0, 0, 0.006))
+    from voxgrasp.grasp_search import SearchConfig
+
+    search = SearchConfig(pad_shifts=(0.0, 0.0125, 0.025))
+    obj = dict(s0_mode="achievable", form="log")
+    jump = plan(bar, PlanConfig(search=search, objective=ObjectiveConfig(**obj)), top=3)
+    cont = plan(bar, PlanConfig(search=search, objective=ObjectiveConfig(**obj, f1_form="continuous")), top=3)
+    ok = np.isfinite(jump.F)
+    full = ok & (jump.terms["F1"] == 1.0)
+    assert 0 < full.sum() < 0.05 * ok.sum()  # the largest contact: a few candidates
+    np.testing.assert_allclose(cont.terms["F1"][full], 1.0)
+    np.testing.assert_allclose(cont.terms["F1"][ok & ~full], jump.terms["F1"][ok & ~full] / np.e)
+    np.testing.assert_allclose(cont.F[ok & ~full], jump.F[ok & ~full] - 1.0)
+    np.testing.assert_allclose(cont.F[full], jump.F[full])
+
+
+def test_bad_f1_form():
+    from voxgrasp.errors import VoxgraspError
+
+    with pytest.raises(VoxgraspError, match="f1_form"):
+        ObjectiveConfig(f1_form="smooth")
+
+
 def test_bad_s0_mode():
     from voxgrasp.errors import VoxgraspError
 

@@ -24,7 +24,7 @@ def combine_contacts(s1: np.ndarray, s2: np.ndarray) -> np.ndarray:
     return np.minimum(s1, s2)
 
 
-def f1_contact_area(s: np.ndarray, s0: float) -> np.ndarray:
+def f1_contact_area(s: np.ndarray, s0: float, *, continuous: bool = False) -> np.ndarray:
     """Eq. 2 of the paper.
 
     Parameters
@@ -33,6 +33,11 @@ def f1_contact_area(s: np.ndarray, s0: float) -> np.ndarray:
         Contact area(s), m² (or any unit, the same as ``s0``).
     s0 : float
         Threshold area above which contact is "enough".
+    continuous : bool
+        ``False`` (the paper): F1 = exp(S0/S) below S0, 1 from S0 on — a jump from e to 1 at S0.
+        ``True``: F1 = exp(S0/S − 1) below S0, which meets 1 at S0; the same order among the
+        grasps below S0, without the jump.  Not the paper's; see
+        :class:`~voxgrasp.objective.ObjectiveConfig` ``f1_form``.
 
     Returns
     -------
@@ -40,6 +45,7 @@ def f1_contact_area(s: np.ndarray, s0: float) -> np.ndarray:
         F1 ≥ 1, ``inf`` where ``s == 0``.
     """
     s = np.asarray(s, dtype=np.float64)
+    offset = 1.0 if continuous else 0.0
     with np.errstate(divide="ignore", over="ignore"):
-        out = np.where(s >= s0, 1.0, np.exp(s0 / np.where(s > 0, s, 1.0)))
+        out = np.where(s >= s0, 1.0, np.exp(s0 / np.where(s > 0, s, 1.0) - offset))
     return np.where(s > 0, out, np.inf)

@@ -218,7 +218,7 @@ def score_candidates(model: VoxelModel, cand: Candidates, config: PlanConfig) ->
     s0 = config.objective.s0_fraction * config.hand.pad_area
     if config.objective.s0_mode == "achievable" and len(idx):
         s0 = min(s0, float(contact.max()))
-    f1 = f1_contact_area(contact, s0)
+    f1 = f1_contact_area(contact, s0, continuous=config.objective.f1_form == "continuous")
     f2 = np.empty(0)
     if len(idx):
         f2 = f2_gravity_balance(
