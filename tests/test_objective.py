@@ -52,4 +52,5 @@ def test_the_shipped_example_configuration_loads():
     from voxgrasp.config import load_config
 
     cfg = load_config(Path(__file__).parents[1] / "examples" / "balanced.toml")
-    assert cfg.objective.form == "log" and cfg.objective.s0_mode == "achievable" and cfg.search.pad_shifts == (0.0, 0.01375, 0.0275)
+    assert cfg.objective.form == "log" and cfg.objective.s0_mode == "achievable" and cfg.objective.f1_at_cap == "continuous"
+    assert cfg.search.pad_shifts == (0.0, 0.01375, 0.0275)

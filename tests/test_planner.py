@@ -120,7 +120,7 @@ def test_continuous_f1_takes_the_bonus_off_the_single_largest_contact_of_a_thin_
     search = SearchConfig(pad_shifts=(0.0, 0.0125, 0.025))
     obj = dict(s0_mode="achievable", form="log")
     jump = plan(bar, PlanConfig(search=search, objective=ObjectiveConfig(**obj)), top=3)
-    cont = plan(bar, PlanConfig(search=search, objective=ObjectiveConfig(**obj, f1_form="continuous")), top=3)
+    cont = plan(bar, PlanConfig(search=search, objective=ObjectiveConfig(**obj, f1_at_cap="continuous")), top=3)
     ok = np.isfinite(jump.F)
     full = ok & (jump.terms["F1"] == 1.0)
     assert 0 < full.sum() < 0.05 * ok.sum()  # the largest contact: a few candidates
@@ -130,11 +130,18 @@ def test_continuous_f1_takes_the_bonus_off_the_single_largest_contact_of_a_thin_
     np.testing.assert_allclose(cont.F[full], jump.F[full])
 
 
-def test_bad_f1_form():
+def test_continuous_f1_at_cap_changes_nothing_where_a_full_pad_contact_exists(box_plan):
+    # the paper's box: S0 is the pad-based threshold, eq. 2's jump ("enough contact") is kept
+    cfg = PlanConfig(objective=ObjectiveConfig(s0_mode="achievable", f1_at_cap="continuous"))
+    r = plan(make_object("box", seed=0, shape_error=PAPER_SHAPE_ERROR), cfg, top=5)
+    np.testing.assert_array_equal(r.F, box_plan.F)
+
+
+def test_bad_f1_at_cap():
     from voxgrasp.errors import VoxgraspError
 
-    with pytest.raises(VoxgraspError, match="f1_form"):
-        ObjectiveConfig(f1_form="smooth")
+    with pytest.raises(VoxgraspError, match="f1_at_cap"):
+        ObjectiveConfig(f1_at_cap="smooth")
 
 
 def test_bad_s0_mode():

@@ -37,7 +37,7 @@ def f1_contact_area(s: np.ndarray, s0: float, *, continuous: bool = False) -> np
         ``False`` (the paper): F1 = exp(S0/S) below S0, 1 from S0 on — a jump from e to 1 at S0.
         ``True``: F1 = exp(S0/S − 1) below S0, which meets 1 at S0; the same order among the
         grasps below S0, without the jump.  Not the paper's; see
-        :class:`~voxgrasp.objective.ObjectiveConfig` ``f1_form``.
+        :class:`~voxgrasp.objective.ObjectiveConfig` ``f1_at_cap``.
 
     Returns
     -------

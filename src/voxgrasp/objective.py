@@ -55,14 +55,16 @@ class ObjectiveConfig:
         contact is small, eq. 2's exp(S0/S) grows so fast that no gravity balance can change the
         order in the sum; in the log form a badly balanced grasp (F2 = 100: ln 4.6) no longer
         wins over a balanced one with a slightly smaller contact.  Not the paper's; an option.
-    f1_form : str
-        ``"paper"``: eq. 2, F1 = exp(S0/S) below S0 and 1 from S0 on, so F1 jumps from e to 1 at S0.
-        ``"continuous"``: F1 = exp(S0/S − 1) below S0, meeting 1 at S0 (same order below S0).  The
-        jump matters with ``s0_mode = "achievable"`` on objects thinner than the pad: S0 is then the
-        largest contact itself, only that one grasp has F1 = 1 and every other F1 ≥ e — in the log
-        form a bonus of 1 (a factor e on F2) for a voxel more of contact than the next best, which
-        puts the top grasp on a spoon's bowl or a bleach bottle's shoulder, far from the centre of mass,
-        over balanced grasps with nearly the same contact.  Not the paper's; an option.
+    f1_at_cap : str
+        How F1 meets S0 where ``s0_mode = "achievable"`` has capped S0 at the largest contact (an object
+        thinner than the pad).  ``"jump"``: eq. 2 as written, F1 = exp(S0/S) below S0 and 1 at S0 — so the
+        single largest contact gets F1 = 1 and every other F1 ≥ e: in the log form a bonus of 1 (a factor
+        e on F2) for a voxel more of contact than the next best, which puts the top grasp on a spoon's
+        bowl or a bleach bottle's shoulder, far from the centre of mass, over balanced grasps with nearly
+        the same contact.  ``"continuous"``: there F1 = exp(S0/S − 1), which meets 1 at the largest contact
+        (the same order below it, without the jump).  Where S0 is the pad-based threshold (a full pad
+        contact exists) eq. 2 is kept either way: there the jump is the paper's "enough contact", and
+        Fig. 8 (the hollow box held beside its hollow) rests on it.  Not the paper's; an option.
     """
 
     w1: float = 1.0
@@ -72,7 +74,7 @@ class ObjectiveConfig:
     s0_fraction: float = 0.8
     form: str = "sum"
     s0_mode: str = "pad"
-    f1_form: str = "paper"
+    f1_at_cap: str = "jump"
 
     def __post_init__(self) -> None:
         if min(self.w1, self.w2, self.w3, self.w4) < 0 or self.s0_fraction <= 0:
@@ -81,8 +83,8 @@ class ObjectiveConfig:
             raise VoxgraspError(f"objective form must be 'sum' (the paper's eq. 1) or 'log', got {self.form!r}")
         if self.s0_mode not in ("pad", "achievable"):
             raise VoxgraspError(f"s0_mode must be 'pad' (the paper) or 'achievable', got {self.s0_mode!r}")
-        if self.f1_form not in ("paper", "continuous"):
-            raise VoxgraspError(f"f1_form must be 'paper' (eq. 2) or 'continuous', got {self.f1_form!r}")
+        if self.f1_at_cap not in ("jump", "continuous"):
+            raise VoxgraspError(f"f1_at_cap must be 'jump' (eq. 2) or 'continuous', got {self.f1_at_cap!r}")
 
     def weights(self) -> dict[str, float]:
         """Weight per term name."""

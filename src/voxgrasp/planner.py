@@ -216,9 +216,10 @@ def score_candidates(model: VoxelModel, cand: Candidates, config: PlanConfig) ->
     idx = np.flatnonzero(cand.reason == 0)  # the feasible candidates, as flat indices (faster than a mask)
     contact = combine_contacts(cand.s1.ravel()[idx], cand.s2.ravel()[idx])
     s0 = config.objective.s0_fraction * config.hand.pad_area
-    if config.objective.s0_mode == "achievable" and len(idx):
-        s0 = min(s0, float(contact.max()))
-    f1 = f1_contact_area(contact, s0, continuous=config.objective.f1_form == "continuous")
+    capped = False
+    if config.objective.s0_mode == "achievable" and len(idx) and float(contact.max()) < s0:
+        s0, capped = float(contact.max()), True
+    f1 = f1_contact_area(contact, s0, continuous=capped and config.objective.f1_at_cap == "continuous")
     f2 = np.empty(0)
     if len(idx):
         f2 = f2_gravity_balance(
