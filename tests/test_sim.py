@@ -136,3 +136,12 @@ def test_the_verdict_does_not_depend_on_where_the_mesh_frame_has_its_origin(box_
         turns.append(np.degrees(2 * np.arccos(min(1.0, w))))
     assert min(turns) > 2.0  # it did turn: the case exercises the difference
     assert abs(lifts[0] - lifts[1]) < 1e-3
+
+
+def test_an_object_turning_in_the_hand_is_reported_as_slipped_not_as_never_lifted(box_parts):
+    # 1 kg held 50 mm off centre: it turns between the pads and hangs off the table, its centre of mass 4 cm short
+    r = Judge(box_parts, config=TrialConfig(mass=1.0)).trial(top_grasp(y=0.05), 0.030)
+    assert not r.success and r.reason == "slipped" and 0.02 < r.lift < 0.08
+    # 2 kg: it stays on the table
+    r = Judge(box_parts, config=TrialConfig(mass=2.0)).trial(top_grasp(y=0.04), 0.030)
+    assert not r.success and r.reason == "not_lifted" and r.lift < 0.01

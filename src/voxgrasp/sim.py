@@ -15,7 +15,10 @@ A trial (all defaults documented in :class:`TrialConfig`):
 5. the hand lifts ``lift_height`` (10 cm), holds, then shakes: a horizontal
    circle of radius ``shake_amplitude`` at ``shake_frequency``;
 6. success: the object is lifted (its centre of mass rose at least
-   ``lift_height - slip_tolerance``) and both pads still touch it.  The centre of
+   ``lift_height - slip_tolerance``) and both pads still touch it.  A failure
+   where both pads still touch the object and it is off the table, but its
+   centre of mass is lower than that, is reported as ``slipped`` (it turned or
+   slid in the hand) rather than ``not_lifted`` or ``dropped``.  The centre of
    mass, not the origin of the object's frame: the verdict must not depend on
    where a mesh happens to have its origin (an object that turns in the hand
    would move its origin up or down by an amount set by that choice alone).
@@ -46,7 +49,9 @@ FAIL_REASONS = {
     "success": "held after lift and shake",
     "start_collision": "the hand starts in collision with the object or the table",
     "too_wide": "the grasp is wider than the hand's maximum opening",
-    "not_lifted": "the object was not lifted (it slipped or was never held)",
+    "not_lifted": "the object was not lifted (never held, or it fell back to the table)",
+    "slipped": "the object is still between the pads and off the table, but it turned or slid in the hand: "
+               "its centre of mass rose less than lift_height - slip_tolerance",
     "dropped": "the object was lifted but lost during the shake",
 }
 
@@ -247,6 +252,17 @@ class Judge:
             c = d.contact[i]
             yield int(c.geom1), int(c.geom2), float(c.dist)
 
+    def _touching(self) -> tuple[bool, bool]:
+        """Whether both pads touch the object, and whether the object touches the table (last step's contacts)."""
+        touching = set()
+        on_table = False
+        for g1, g2, _ in self._contacts():
+            pair = {g1, g2}
+            if pair & self._object_geoms:
+                touching |= pair & self._pads
+                on_table = on_table or self._table in pair
+        return touching == self._pads, on_table
+
     def _set_hand(self, pos: np.ndarray, R: np.ndarray) -> None:
         q = np.empty(4)
         self._mj.mju_mat2Quat(q, np.ascontiguousarray(R).ravel())
@@ -311,7 +327,9 @@ class Judge:
         mj.mj_kinematics(m, d)  # xipos of the current qpos (mj_step leaves it one step behind)
         lifted = float(d.xipos[self._obj_body, 2]) - z0
         if lifted < cfg.lift_height - cfg.slip_tolerance:
-            return TrialResult(False, "not_lifted", lifted, time.perf_counter() - t0)
+            pads, on_table = self._touching()
+            reason = "slipped" if pads and not on_table else "not_lifted"
+            return TrialResult(False, reason, lifted, time.perf_counter() - t0)
         # shake: a horizontal circle
         n = steps(cfg.shake_time)
         w = 2 * np.pi * cfg.shake_frequency
@@ -325,10 +343,7 @@ class Judge:
             mj.mj_step(m, d)
         mj.mj_kinematics(m, d)  # xipos of the current qpos (mj_step leaves it one step behind)
         lifted = float(d.xipos[self._obj_body, 2]) - z0
-        touching = set()
-        for g1, g2, _ in self._contacts():
-            pair = {g1, g2}
-            if pair & self._object_geoms:
-                touching |= pair & self._pads
-        ok = lifted >= cfg.lift_height - cfg.slip_tolerance and touching == self._pads
-        return TrialResult(bool(ok), "success" if ok else "dropped", lifted, time.perf_counter() - t0)
+        pads, on_table = self._touching()
+        ok = lifted >= cfg.lift_height - cfg.slip_tolerance and pads
+        reason = "success" if ok else ("slipped" if pads and not on_table else "dropped")
+        return TrialResult(bool(ok), reason, lifted, time.perf_counter() - t0)
