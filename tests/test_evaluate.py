@@ -27,8 +27,12 @@ def test_end_to_end_smoke(smoke_report):
         assert 0.0 <= s[m]["top1_success"] <= 1.0
     # the adapter judged the same way as the built-in top-down baseline
     assert [r["trivial"]["top1"] for r in rows] == [r["topdown"]["top1"] for r in rows]
+    # every failed top-1 is counted once, under its trial's reason; a held one is "success"
+    for r in rows:
+        assert (r["voxgrasp"]["top1_reason"] == "success") == r["voxgrasp"]["top1"]
+    assert sum(s["voxgrasp_top1_failures"].values()) == sum(not r["voxgrasp"]["top1"] for r in rows)
     md = report_markdown(smoke_report)
-    assert "| voxgrasp |" in md and "014_lemon" in md
+    assert "| voxgrasp |" in md and "014_lemon" in md and "top-1 failures" in md
     json.dumps(smoke_report)
 
 
@@ -59,7 +63,8 @@ def _fake_report(seed, held):
     rows = []
     for i, h in enumerate(held):
         rows.append({"object": f"obj{i}", "noise": "paper", "plan_s": 0.01 * (seed + 1), "feasible": 10,
-                     "voxgrasp": {"top1": h, "topk_rate": 1.0 if h else 0.5, "trials": 2, "failures": {} if h else {"not_lifted": 1}},
+                     "voxgrasp": {"top1": h, "top1_reason": "success" if h else "not_lifted", "topk_rate": 1.0 if h else 0.5, "trials": 2,
+                                  "failures": {} if h else {"not_lifted": 1}},
                      "random": {"top1": True, "topk_rate": 0.5, "trials": 2, "failures": {"dropped": 1}},
                      "topdown": {"top1": False, "topk_rate": 0.0, "trials": 1, "failures": {"not_lifted": 1}}})
     summary = {"objects": len(rows), "noise": "paper", "top_k": 2, "seed": seed, "wall_s": 1.0,
@@ -84,6 +89,7 @@ def test_combine_seeds_means_ranges_and_per_object_shares():
     assert [r["voxgrasp"]["top1"] for r in c["rows"]] == pytest.approx([1.0, 2 / 3, 1 / 3, 1.0])
     assert c["rows"][2]["voxgrasp"]["failures"] == {"not_lifted": 2}
     assert c["summary"]["voxgrasp_failures"] == {"not_lifted": 3}
+    assert c["summary"]["voxgrasp_top1_failures"] == {"not_lifted": 3}  # summed over the seeds, from each run's rows
     md = report_markdown(c)
     assert "seeds 0, 1, 2" in md and "75.0 % [50.0–100.0]" in md and "| obj2 | 20 | 1/3 |" in md
     json.dumps(c)

@@ -143,6 +143,7 @@ def _summary(results: list, k: int) -> dict:
             reasons[r.reason] = reasons.get(r.reason, 0) + 1
     return {
         "top1": bool(results[0].success) if results else False,
+        "top1_reason": results[0].reason if results else "no_grasp",
         "topk_rate": (sum(r.success for r in results[:k]) / k) if results else 0.0,
         "trials": len(results),
         "failures": reasons,
@@ -160,11 +161,11 @@ def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(),
         try:
             rows.append(evaluate_object(o, config, external=external))
         except (VoxgraspError, ValueError) as exc:  # one bad object is recorded, the rest go on
-            failed = {"top1": False, "topk_rate": 0.0, "trials": 0, "failures": {"error": 1}, "trial_s": None}
+            failed = {"top1": False, "top1_reason": "error", "topk_rate": 0.0, "trials": 0, "failures": {"error": 1}, "trial_s": None}
             rows.append({"object": o.name, "noise": config.noise, "error": str(exc).splitlines()[0], **{m: dict(failed) for m in methods}})
     summary = {"objects": len(rows), "noise": config.noise, "top_k": config.top_k, "seed": config.seed, "oracle_n": config.oracle,
                "pad_shifts_m": list(config.plan.search.pad_shifts), "objective": config.plan.objective.form,
-               "s0_mode": config.plan.objective.s0_mode,
+               "s0_mode": config.plan.objective.s0_mode, "f1_at_cap": config.plan.objective.f1_at_cap,
                "resting_pose": sorted({getattr(o, "pose", "lowest") for o in objects}),
                "wall_s": round(time.perf_counter() - t0, 2)}
     for m in methods:
@@ -177,7 +178,19 @@ def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(),
         for k, v in r["voxgrasp"]["failures"].items():
             fails[k] = fails.get(k, 0) + v
     summary["voxgrasp_failures"] = fails
+    summary["voxgrasp_top1_failures"] = _top1_failures(rows)
     return {"rows": rows, "summary": summary}
+
+
+def _top1_failures(rows: list) -> dict[str, int]:
+    """How many objects' top-1 grasp failed, by reason."""
+    out: dict[str, int] = {}
+    for r in rows:
+        v = r["voxgrasp"]
+        if not v["top1"]:
+            reason = v.get("top1_reason", "error" if "error" in r else "unknown")
+            out[reason] = out.get(reason, 0) + 1
+    return out
 
 
 def combine_seeds(reports: Sequence[dict]) -> dict:
@@ -210,7 +223,7 @@ def combine_seeds(reports: Sequence[dict]) -> dict:
         raise VoxgraspError("the evaluations to combine must cover the same objects in the same order")
     first = reports[0]["summary"]
     methods = [m for m in first if isinstance(first[m], dict) and "top1_success" in first[m]]
-    summary = {key: first[key] for key in first if key not in methods and key not in ("seed", "wall_s", "voxgrasp_failures")}
+    summary = {key: first[key] for key in first if key not in methods and key not in ("seed", "wall_s", "voxgrasp_failures", "voxgrasp_top1_failures")}
     summary["seeds"] = [rep["summary"]["seed"] for rep in reports]
     summary["wall_s"] = round(sum(rep["summary"]["wall_s"] for rep in reports), 2)
     for m in methods:
@@ -223,6 +236,11 @@ def combine_seeds(reports: Sequence[dict]) -> dict:
         for k, v in rep["summary"]["voxgrasp_failures"].items():
             fails[k] = fails.get(k, 0) + v
     summary["voxgrasp_failures"] = fails
+    top1_fails: dict[str, int] = {}
+    for rep in reports:
+        for k, v in _top1_failures(rep["rows"]).items():
+            top1_fails[k] = top1_fails.get(k, 0) + v
+    summary["voxgrasp_top1_failures"] = top1_fails
     rows = []
     for i, name in enumerate(names):
         per = [rep["rows"][i] for rep in reports]
@@ -257,7 +275,7 @@ def report_markdown(report: dict) -> str:
     if len(seeds) > 1:
         return _seeds_markdown(report, methods, seeds)
     lines = [f"# Evaluation — noise: {s['noise']}, top-K = {k}, seed {s['seed']}, {s['objects']} objects, pad shifts {s.get('pad_shifts_m', [0.0])} m, "
-             f"objective {s.get('objective', 'sum')} (S0: {s.get('s0_mode', 'pad')}), resting pose {', '.join(s.get('resting_pose', ['lowest']))}", "",
+             f"objective {s.get('objective', 'sum')} (S0: {s.get('s0_mode', 'pad')}, F1 at the cap: {s.get('f1_at_cap', 'jump')}), resting pose {', '.join(s.get('resting_pose', ['lowest']))}", "",
              "| method | top-1 success | top-K mean success |", "|---|---:|---:|"]
     for m in methods:
         lines.append(f"| {m} | {100 * s[m]['top1_success']:.1f} % | {100 * s[m]['topk_mean']:.1f} % |")
@@ -266,7 +284,7 @@ def report_markdown(report: dict) -> str:
     if oracle:
         lines += ["", f"oracle: held if any of voxgrasp's {s.get('oracle_n', '?')} best distinct grasps holds (its top-K column: the share of "
                   "them that hold) — the most a better ranking of the same candidates could reach."]
-    lines += ["", f"voxgrasp failures by reason: {s['voxgrasp_failures'] or 'none'}", ""]
+    lines += ["", f"voxgrasp failures by reason: {s['voxgrasp_failures'] or 'none'}; top-1 failures: {s.get('voxgrasp_top1_failures') or 'none'}", ""]
     if errors:
         lines += ["Objects that could not be evaluated: " + "; ".join(errors), ""]
     lines += ["| object | plan ms | voxgrasp top-1 | voxgrasp top-K | random top-K | top-down | voxgrasp failures |" + (" oracle: first held rank |" if oracle else ""),
@@ -283,7 +301,7 @@ def _seeds_markdown(report: dict, methods: list, seeds: list) -> str:
     s = report["summary"]
     n = len(seeds)
     lines = [f"# Evaluation — noise: {s['noise']}, top-K = {s['top_k']}, seeds {', '.join(map(str, seeds))}, {s['objects']} objects, "
-             f"pad shifts {s.get('pad_shifts_m', [0.0])} m, objective {s.get('objective', 'sum')} (S0: {s.get('s0_mode', 'pad')}), "
+             f"pad shifts {s.get('pad_shifts_m', [0.0])} m, objective {s.get('objective', 'sum')} (S0: {s.get('s0_mode', 'pad')}, F1 at the cap: {s.get('f1_at_cap', 'jump')}), "
              f"resting pose {', '.join(s.get('resting_pose', ['lowest']))}", "",
              f"Mean over {n} seeds (each seed: another observed cloud and shape error, another random draw), lowest–highest seed in brackets.", "",
              "| method | top-1 success | top-K mean success | top-1 per seed | top-K per seed |", "|---|---:|---:|---|---|"]
@@ -292,7 +310,7 @@ def _seeds_markdown(report: dict, methods: list, seeds: list) -> str:
         q = s[m]
         lines.append(f"| {m} | {100 * q['top1_success']:.1f} % [{100 * q['top1_min']:.1f}–{100 * q['top1_max']:.1f}] | "
                      f"{100 * q['topk_mean']:.1f} % [{100 * q['topk_min']:.1f}–{100 * q['topk_max']:.1f}] | {pct(q['top1_per_seed'])} | {pct(q['topk_per_seed'])} |")
-    lines += ["", f"voxgrasp failures by reason, all seeds: {s['voxgrasp_failures'] or 'none'}", "",
+    lines += ["", f"voxgrasp failures by reason, all seeds: {s['voxgrasp_failures'] or 'none'}; top-1 failures: {s.get('voxgrasp_top1_failures') or 'none'}", "",
               "| object | plan ms (median) | voxgrasp top-1 held | voxgrasp top-K | random top-K | top-down held | voxgrasp failures (all seeds) |",
               "|---|---:|:---:|---:|---:|:---:|---|"]
     for r in report["rows"]:
