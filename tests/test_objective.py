@@ -53,4 +53,4 @@ def test_the_shipped_example_configuration_loads():
 
     cfg = load_config(Path(__file__).parents[1] / "examples" / "balanced.toml")
     assert cfg.objective.form == "log" and cfg.objective.s0_mode == "achievable" and cfg.objective.f1_at_cap == "continuous"
-    assert cfg.search.pad_shifts == (0.0, 0.01375, 0.0275)
+    assert cfg.search.pad_shifts == (0.0, 0.01375, 0.0275) and cfg.search.normal_tolerance_deg == 35.0
