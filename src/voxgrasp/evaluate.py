@@ -236,11 +236,7 @@ def combine_seeds(reports: Sequence[dict]) -> dict:
         for k, v in rep["summary"]["voxgrasp_failures"].items():
             fails[k] = fails.get(k, 0) + v
     summary["voxgrasp_failures"] = fails
-    top1_fails: dict[str, int] = {}
-    for rep in reports:
-        for k, v in _top1_failures(rep["rows"]).items():
-            top1_fails[k] = top1_fails.get(k, 0) + v
-    summary["voxgrasp_top1_failures"] = top1_fails
+    summary["voxgrasp_top1_failures"] = _top1_failures([r for rep in reports for r in rep["rows"]])
     rows = []
     for i, name in enumerate(names):
         per = [rep["rows"][i] for rep in reports]
