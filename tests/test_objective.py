@@ -43,6 +43,22 @@ def test_log_form_lets_balance_beat_a_slightly_larger_contact():
     assert np.argmin(objective(terms, ObjectiveConfig(form="log", w2=1.0))) == 1
 
 
+def test_log_form_takes_the_log_of_f5_with_its_weight():
+    terms = {"F1": np.array([1.0, 1.0]), "F2": np.array([1.0, 1.0]), "F5": np.array([1.0, math.e])}
+    np.testing.assert_allclose(objective(terms, ObjectiveConfig(form="log", w5=2.0)), [0.0, 2.0])
+    np.testing.assert_allclose(objective(terms, ObjectiveConfig(w1=1.0, w2=1.0, w5=2.0)), [4.0, 2.0 + 2 * math.e])
+    np.testing.assert_allclose(objective(terms, ObjectiveConfig(w1=1.0, w2=1.0)), [2.0, 2.0])  # w5 = 0: left out
+
+
+def test_bad_axis_scale_and_weight():
+    with pytest.raises(VoxgraspError, match="axis_scale"):
+        ObjectiveConfig(axis_scale=10.0)  # millimetres, not metres
+    with pytest.raises(VoxgraspError, match="axis_scale"):
+        ObjectiveConfig(axis_scale=float("nan"))
+    with pytest.raises(VoxgraspError, match="non-negative"):
+        ObjectiveConfig(w5=-1.0)
+
+
 def test_bad_form():
     with pytest.raises(VoxgraspError, match="form"):
         ObjectiveConfig(form="product")

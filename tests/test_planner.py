@@ -137,6 +137,24 @@ def test_continuous_f1_at_cap_changes_nothing_where_a_full_pad_contact_exists(bo
     np.testing.assert_array_equal(r.F, box_plan.F)
 
 
+def test_f5_is_left_out_by_default_and_pulls_the_grasp_axis_to_the_centre_of_mass(box_plan):
+    assert "F5" not in box_plan.terms and all("F5" not in g.terms for g in box_plan.grasps)
+    cloud = make_object("box", seed=0, shape_error=PAPER_SHAPE_ERROR)
+    cfg = PlanConfig(objective=ObjectiveConfig(form="log", w1=1.0, w2=1.0, w5=2.0))
+    r = plan(cloud, cfg, top=5)
+    base = plan(cloud, PlanConfig(objective=ObjectiveConfig(form="log", w1=1.0, w2=1.0)), top=5)
+    ok = np.isfinite(r.F)
+    np.testing.assert_array_equal(ok, np.isfinite(base.F))  # F5 is finite wherever the candidate is
+    np.testing.assert_allclose(r.F[ok], base.F[ok] + 2.0 * np.log(r.terms["F5"][ok]))
+    assert all(g.terms["F5"] >= 1.0 for g in r.grasps)
+    from voxgrasp.gravity_balance import centre_of_mass
+
+    com = centre_of_mass(r.model)
+    dist = lambda g: np.linalg.norm(np.cross(g.contact2 - g.contact1, com - g.contact1)) / np.linalg.norm(g.contact2 - g.contact1)  # noqa: E731
+    assert dist(r.grasps[0]) <= dist(base.grasps[0]) + 1e-9
+    assert r.grasps[0].terms["F5"] == pytest.approx(1.0 + dist(r.grasps[0]) / 0.01)
+
+
 def test_bad_f1_at_cap():
     from voxgrasp.errors import VoxgraspError
 

@@ -166,6 +166,7 @@ def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(),
     summary = {"objects": len(rows), "noise": config.noise, "top_k": config.top_k, "seed": config.seed, "oracle_n": config.oracle,
                "pad_shifts_m": list(config.plan.search.pad_shifts), "objective": config.plan.objective.form,
                "s0_mode": config.plan.objective.s0_mode, "f1_at_cap": config.plan.objective.f1_at_cap,
+               "w5": config.plan.objective.w5, "axis_scale_m": config.plan.objective.axis_scale,
                "resting_pose": sorted({getattr(o, "pose", "lowest") for o in objects}),
                "wall_s": round(time.perf_counter() - t0, 2)}
     for m in methods:
@@ -262,6 +263,10 @@ def _held(top1, seeds: int) -> str:
     return f"{int(round(float(top1) * seeds))}/{seeds}"
 
 
+def _f5_note(s: dict) -> str:
+    return f", F5 weight {s['w5']:g} at L = {1000 * s['axis_scale_m']:g} mm" if s.get("w5") else ""
+
+
 def report_markdown(report: dict) -> str:
     """The evaluation as markdown tables (one seed, or several combined by :func:`combine_seeds`)."""
     s = report["summary"]
@@ -271,7 +276,7 @@ def report_markdown(report: dict) -> str:
     if len(seeds) > 1:
         return _seeds_markdown(report, methods, seeds)
     lines = [f"# Evaluation — noise: {s['noise']}, top-K = {k}, seed {s['seed']}, {s['objects']} objects, pad shifts {s.get('pad_shifts_m', [0.0])} m, "
-             f"objective {s.get('objective', 'sum')} (S0: {s.get('s0_mode', 'pad')}, F1 at the cap: {s.get('f1_at_cap', 'jump')}), resting pose {', '.join(s.get('resting_pose', ['lowest']))}", "",
+             f"objective {s.get('objective', 'sum')} (S0: {s.get('s0_mode', 'pad')}, F1 at the cap: {s.get('f1_at_cap', 'jump')}{_f5_note(s)}), resting pose {', '.join(s.get('resting_pose', ['lowest']))}", "",
              "| method | top-1 success | top-K mean success |", "|---|---:|---:|"]
     for m in methods:
         lines.append(f"| {m} | {100 * s[m]['top1_success']:.1f} % | {100 * s[m]['topk_mean']:.1f} % |")
@@ -297,7 +302,7 @@ def _seeds_markdown(report: dict, methods: list, seeds: list) -> str:
     s = report["summary"]
     n = len(seeds)
     lines = [f"# Evaluation — noise: {s['noise']}, top-K = {s['top_k']}, seeds {', '.join(map(str, seeds))}, {s['objects']} objects, "
-             f"pad shifts {s.get('pad_shifts_m', [0.0])} m, objective {s.get('objective', 'sum')} (S0: {s.get('s0_mode', 'pad')}, F1 at the cap: {s.get('f1_at_cap', 'jump')}), "
+             f"pad shifts {s.get('pad_shifts_m', [0.0])} m, objective {s.get('objective', 'sum')} (S0: {s.get('s0_mode', 'pad')}, F1 at the cap: {s.get('f1_at_cap', 'jump')}{_f5_note(s)}), "
              f"resting pose {', '.join(s.get('resting_pose', ['lowest']))}", "",
              f"Mean over {n} seeds (each seed: another observed cloud and shape error, another random draw), lowest–highest seed in brackets.", "",
              "| method | top-1 success | top-K mean success | top-1 per seed | top-K per seed |", "|---|---:|---:|---|---|"]

@@ -21,6 +21,19 @@ practice rejected earlier: one finger would be under the object.)
 Because the plane is vertical, only the horizontal position of each voxel
 matters: the solid is summed into vertical columns once, and each grasp
 costs one pass over the columns.
+
+F5, the centre of mass's distance from the grasp axis (not the paper's; an
+option, weight ``w5`` of :class:`voxgrasp.objective.ObjectiveConfig`, 0 by
+default).  F2 is a ratio of the two sides' moments: it says whether a grasp is
+balanced, not how far the object's weight is from the axis it turns about,
+and it ignores the height of the centre of mass (its plane is vertical).  A
+jaw holds an object against turning about the grasp axis only by the friction
+of its two contact patches, and the moments that turn it grow with the
+distance ``d`` of the centre of mass from that axis in every direction: the
+weight's ``m·g·d_horizontal`` when lifted, ``m·a·d`` under any acceleration
+``a`` of the hand (lifting, shaking, the base moving).  ``F5 = 1 + d / L``
+(``L`` = ``axis_scale``, a length) is 1 for an axis through the centre of
+mass of the volumetric model and ≥ 1 elsewhere, like F1 and F2.
 """
 
 from __future__ import annotations
@@ -28,9 +41,10 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from .errors import VoxgraspError
 from .voxel_model import VoxelModel
 
-__all__ = ["solid_columns", "f2_gravity_balance", "f2_reference"]
+__all__ = ["solid_columns", "f2_gravity_balance", "f2_reference", "centre_of_mass", "f5_axis_distance"]
 
 
 def solid_columns(model: VoxelModel) -> tuple[np.ndarray, np.ndarray]:
@@ -120,3 +134,47 @@ def f2_reference(solid_centres: np.ndarray, c1: np.ndarray, c2: np.ndarray, *, v
     if mu <= 0 or mw <= 0:
         return float("inf")
     return float(max(mu, mw) / min(mu, mw))
+
+
+def centre_of_mass(model: VoxelModel) -> np.ndarray:
+    """Centre of mass of the volumetric model (uniform density), metres, object frame, shape (3,).
+
+    Raises
+    ------
+    VoxgraspError
+        The model has no solid voxel.
+    """
+    idx = np.argwhere(model.solid)
+    if not len(idx):
+        raise VoxgraspError("the volumetric model is empty: no centre of mass")
+    return (idx.mean(axis=0) + model.origin_index) * model.voxel_size
+
+
+def f5_axis_distance(c1: np.ndarray, c2: np.ndarray, com: np.ndarray, *, scale: float) -> np.ndarray:
+    """F5 = 1 + d / scale for many grasps, d the distance of the centre of mass from the grasp axis.
+
+    Parameters
+    ----------
+    c1, c2 : ndarray, shape (N, 3)
+        Centres of the two contact patches, metres, object frame; the grasp axis is the line through them.
+    com : ndarray, shape (3,)
+        Centre of mass, metres (:func:`centre_of_mass`).
+    scale : float
+        The length L at which F5 = 2, metres (> 0).
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        F5 ≥ 1 (1 for an axis through the centre of mass).  Where c1 = c2 (no axis), d is the
+        distance from that point.
+    """
+    if not scale > 0:
+        raise VoxgraspError(f"the F5 axis scale must be a positive length in metres, got {scale!r}")
+    c1 = np.asarray(c1, dtype=np.float64).reshape(-1, 3)
+    c2 = np.asarray(c2, dtype=np.float64).reshape(-1, 3)
+    axis = c2 - c1
+    norm = np.linalg.norm(axis, axis=1, keepdims=True)
+    axis = np.divide(axis, norm, out=np.zeros_like(axis), where=norm > 0)
+    r = np.asarray(com, dtype=np.float64) - c1
+    perp = r - (r * axis).sum(axis=1, keepdims=True) * axis
+    return 1.0 + np.linalg.norm(perp, axis=1) / scale

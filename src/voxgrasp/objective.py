@@ -39,6 +39,12 @@ class ObjectiveConfig:
     ----------
     w1, w2, w3, w4 : float
         Weights of F1 (contact area), F2 (gravity balance), F3 (manipulability), F4 (base motion).
+    w5 : float
+        Weight of F5 = 1 + d / ``axis_scale``, d the distance of the centre of mass from the grasp
+        axis (:func:`voxgrasp.gravity_balance.f5_axis_distance`).  0 (the default, the paper's eq. 1):
+        F5 is not computed.  Not the paper's; an option.
+    axis_scale : float
+        F5's length scale L, metres (F5 = 2 at d = L).
     s0_fraction : float
         S0 of eq. 2 as a fraction of the pad area.
     s0_mode : str
@@ -49,7 +55,7 @@ class ObjectiveConfig:
         achievable S0 the best contacts the object offers count as enough and F2 ranks among them.
         Where a full pad contact exists (every paper object) the two are the same.  Not the paper's; an option.
     form : str
-        ``"sum"``: eq. 1 as written.  ``"log"``: F1 and F2 enter as ``w1 ln F1 + w2 ln F2``
+        ``"sum"``: eq. 1 as written.  ``"log"``: F1 and F2 (and F5) enter as ``w1 ln F1 + w2 ln F2``
         (F3, F4 as in eq. 1).  Both F1 and F2 are ≥ 1, so their logarithms are ≥ 0, and the
         order among grasps with full contact (F1 = 1) is that of F2, as in eq. 1.  Where the
         contact is small, eq. 2's exp(S0/S) grows so fast that no gravity balance can change the
@@ -75,9 +81,11 @@ class ObjectiveConfig:
     form: str = "sum"
     s0_mode: str = "pad"
     f1_at_cap: str = "jump"
+    w5: float = 0.0
+    axis_scale: float = 0.01
 
     def __post_init__(self) -> None:
-        if min(self.w1, self.w2, self.w3, self.w4) < 0 or self.s0_fraction <= 0:
+        if min(self.w1, self.w2, self.w3, self.w4, self.w5) < 0 or self.s0_fraction <= 0:
             raise VoxgraspError("objective weights must be non-negative and s0_fraction positive")
         if self.form not in ("sum", "log"):
             raise VoxgraspError(f"objective form must be 'sum' (the paper's eq. 1) or 'log', got {self.form!r}")
@@ -85,10 +93,12 @@ class ObjectiveConfig:
             raise VoxgraspError(f"s0_mode must be 'pad' (the paper) or 'achievable', got {self.s0_mode!r}")
         if self.f1_at_cap not in ("jump", "continuous"):
             raise VoxgraspError(f"f1_at_cap must be 'jump' (eq. 2) or 'continuous', got {self.f1_at_cap!r}")
+        if not 0 < self.axis_scale <= 1.0:
+            raise VoxgraspError(f"axis_scale is a length in metres (0 < L <= 1), got {self.axis_scale!r}")
 
     def weights(self) -> dict[str, float]:
         """Weight per term name."""
-        return {"F1": self.w1, "F2": self.w2, "F3": self.w3, "F4": self.w4}
+        return {"F1": self.w1, "F2": self.w2, "F3": self.w3, "F4": self.w4, "F5": self.w5}
 
 
 def objective(terms: dict[str, np.ndarray], config: ObjectiveConfig) -> np.ndarray:
@@ -97,7 +107,7 @@ def objective(terms: dict[str, np.ndarray], config: ObjectiveConfig) -> np.ndarr
     Parameters
     ----------
     terms : dict of str to ndarray
-        ``"F1"`` … ``"F4"``, each of the same shape.
+        ``"F1"`` … ``"F5"``, each of the same shape.
     config : ObjectiveConfig
 
     Returns
@@ -111,7 +121,7 @@ def objective(terms: dict[str, np.ndarray], config: ObjectiveConfig) -> np.ndarr
         if w[name] == 0:
             continue
         value = np.asarray(value, dtype=np.float64)
-        if config.form == "log" and name in ("F1", "F2"):
+        if config.form == "log" and name in ("F1", "F2", "F5"):
             with np.errstate(divide="ignore"):
                 value = np.log(value)
         part = w[name] * value

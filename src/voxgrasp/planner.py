@@ -15,7 +15,7 @@ import numpy as np
 
 from . import __version__
 from .contact_area import combine_contacts, f1_contact_area
-from .gravity_balance import f2_gravity_balance, solid_columns
+from .gravity_balance import centre_of_mass, f2_gravity_balance, f5_axis_distance, solid_columns
 from .grasp_search import REASON_KEYS, REASONS, Candidates, SearchConfig, search_candidates
 from .hand import HandConfig
 from .objective import ObjectiveConfig, objective
@@ -202,7 +202,7 @@ class PlanResult:
 
 
 def score_candidates(model: VoxelModel, cand: Candidates, config: PlanConfig) -> tuple[np.ndarray, dict, np.ndarray]:
-    """F1, F2 and F for every candidate.
+    """F1, F2 (F5 when its weight is positive) and F for every candidate.
 
     Returns
     -------
@@ -233,7 +233,14 @@ def score_candidates(model: VoxelModel, cand: Candidates, config: PlanConfig) ->
     reason = cand.reason.copy()
     reason.ravel()[idx[~np.isfinite(f2)]] = 8
     terms = {"F1": F1, "F2": F2}
-    f = objective({"F1": f1, "F2": f2}, config.objective)
+    values = {"F1": f1, "F2": f2}
+    if config.objective.w5 > 0:  # F5: the centre of mass's distance from the grasp axis (off by default)
+        f5 = f5_axis_distance(cand.c1.reshape(-1, 3)[idx], cand.c2.reshape(-1, 3)[idx], centre_of_mass(model),
+                              scale=config.objective.axis_scale) if len(idx) else np.empty(0)
+        F5 = np.full(shape, np.inf)
+        F5.ravel()[idx] = f5
+        terms["F5"], values["F5"] = F5, f5
+    f = objective(values, config.objective)
     F = np.full(shape, np.inf)
     F.ravel()[idx] = np.where(np.isfinite(f2), f, np.inf)
     return F, terms, reason

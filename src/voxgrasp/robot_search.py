@@ -260,9 +260,10 @@ def search_robot(grasps: list, cfg: RobotSearchConfig, weights: dict, *, top: in
     obj2world = object_pose(*cfg.object_pose)
     etas, f4, field_ = _bases(robot, cfg, obj2world)
     t_bases = time.perf_counter() - t0
-    w1, w2, w3, w4 = (weights[k] for k in ("F1", "F2", "F3", "F4"))
+    w3, w4 = weights["F3"], weights["F4"]
     G, B = len(grasps), len(etas)
-    base12 = np.array([w1 * g.terms["F1"] + w2 * g.terms.get("F2", 0.0) for g in grasps]) if G else np.zeros(0)
+    # the grasp terms as the objective combined them (eq. 1's w1 F1 + w2 F2, or the log form, with F5 if used)
+    base12 = np.array([g.F for g in grasps]) if G else np.zeros(0)
     hand2world = np.array([obj2world @ g.hand2obj for g in grasps]) if G else np.zeros((0, 4, 4))
     tool2hand = robot.tool2hand
     centres = hand2world[:, :3, 3]
