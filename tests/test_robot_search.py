@@ -42,6 +42,18 @@ def test_paper_v_b_setup_box_200mm_in_front(box):
     assert r.robot["ik_solves"] >= 1
 
 
+def test_the_robot_terms_add_to_the_grasps_own_f_in_the_log_form(box):
+    # F = w1 ln F1 + w2 ln F2 + w5 ln F5 (the grasp's own F) + w3 F3 + w4 F4, not the raw w1 F1 + w2 F2
+    obj = ObjectiveConfig(form="log", w1=1.0, w2=1.0, w5=3.0, axis_scale=0.04, w4=0.1)
+    r = plan(box, PlanConfig(objective=obj, robot=RobotSearchConfig(name="katana", f3=F3Config(mode="exists"),
+                                                                     object_pose=(0.2, 0.0, 0.0, 0.0))), top=3)
+    assert r.grasps
+    for g in r.grasps:
+        t = g.terms
+        want = math.log(t["F1"]) + math.log(t["F2"]) + 3.0 * math.log(t["F5"]) + 0.05 * t["F3"] + 0.1 * t["F4"]
+        assert g.F == pytest.approx(want)
+
+
 def test_fig6_placements_give_different_grasps():
     """Fig. 6 / 10: the bottle at different places before the fixed arm: approaches differ by > 30 degrees."""
     bottle = make_object("bottle", seed=0, shape_error=PAPER_SHAPE_ERROR)

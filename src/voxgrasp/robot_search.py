@@ -6,7 +6,8 @@ paired with every candidate base pose η (rings around the object facing it,
 :func:`voxgrasp.base_motion.base_candidates`; a fixed arm has the one pose it
 stands at).  A pair is dropped without IK when the grasp centre is beyond the
 arm's reach from the shoulder.  The rest are visited in order of the lower
-bound ``L = w1 F1 + w2 F2 + w4 F4`` (F3 ≥ 0), and the search stops once L
+bound ``L = F_grasp + w4 F4`` (F3 ≥ 0; F_grasp is the grasp's own F: w1 F1 + w2 F2 in eq. 1, or the
+log form's terms and F5 when configured), and the search stops once L
 reaches the F of the ``top``-th best grasp found: no later pair can beat it.
 Per grasp and ring of base poses (one distance from the object), the
 poses come in order of F4 and the first one whose IK is accepted settles
