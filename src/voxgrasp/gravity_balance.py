@@ -144,10 +144,10 @@ def centre_of_mass(model: VoxelModel) -> np.ndarray:
     VoxgraspError
         The model has no solid voxel.
     """
-    idx = np.argwhere(model.solid)
-    if not len(idx):
+    centres = model.solid_centres()
+    if not len(centres):
         raise VoxgraspError("the volumetric model is empty: no centre of mass")
-    return (idx.mean(axis=0) + model.origin_index) * model.voxel_size
+    return centres.mean(axis=0)
 
 
 def f5_axis_distance(c1: np.ndarray, c2: np.ndarray, com: np.ndarray, *, scale: float) -> np.ndarray:
