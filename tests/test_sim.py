@@ -145,3 +145,28 @@ def test_an_object_turning_in_the_hand_is_reported_as_slipped_not_as_never_lifte
     # 2 kg: it stays on the table
     r = Judge(box_parts, config=TrialConfig(mass=2.0)).trial(top_grasp(y=0.04), 0.030)
     assert not r.success and r.reason == "not_lifted" and r.lift < 0.01
+
+
+def test_the_fingers_are_coupled_like_a_jaw_gripper():
+    # A 60 mm flange on a post, held from the side with the closing axis vertical: the weight pushes along the
+    # closing axis.  A jaw gripper's mechanism carries it: the fingers stay symmetric and the object does not sink
+    # in the hand (with two independent servos the lower finger was pushed fully open, 21 mm apart, 11 mm lost).
+    import trimesh
+
+    from voxgrasp.convex import ConvexParts
+
+    post = trimesh.creation.box([0.02, 0.02, 0.04])
+    post.apply_translation([0, 0, 0.02])
+    flange = trimesh.creation.box([0.10, 0.10, 0.06])
+    flange.apply_translation([0, 0, 0.07])
+    parts = ConvexParts((np.asarray(post.vertices), np.asarray(flange.vertices)), (np.asarray(post.faces), np.asarray(flange.faces)), "hull")
+    T = np.eye(4)
+    T[:3, 0] = [-1, 0, 0]
+    T[:3, 1] = [0, 0, 1]
+    T[:3, 2] = np.cross(T[:3, 0], T[:3, 1])
+    T[:3, 3] = [0.045, 0, 0.07]
+    judge = Judge(parts, config=TrialConfig(mass=0.2))
+    r = judge.trial(T, 0.060)
+    q1, q2 = judge.data.qpos[judge._f]
+    assert r.success and abs(q1 - q2) < 1e-3
+    assert r.lift > 0.1 - 0.002

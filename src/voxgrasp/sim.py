@@ -10,8 +10,16 @@ A trial (all defaults documented in :class:`TrialConfig`):
 2. a hand that starts in contact with the object or the table fails
    (``start_collision``);
 3. the hand moves straight in to the grasp pose;
-4. each finger closes with a speed-limited position servo whose force is
-   capped at ``squeeze_force`` (so each pad presses with at most that force);
+4. the fingers close with speed-limited position servos whose forces are
+   capped at ``squeeze_force`` each; the two fingers are coupled by an
+   equality constraint, as a jaw gripper's are by its one mechanism (the
+   Katana's gripper has one motor): they stay symmetric about the hand's
+   centre, so once both pads touch each presses with ``squeeze_force``, and the
+   mechanism, not the servos' force margins, carries any load along the closing
+   axis (the object's weight when that axis is tilted from the horizontal).
+   Without the coupling, a grasp whose closing axis is near vertical let the
+   weight push the lower finger open and the object sink along the axis in the
+   hand, a failure of the simulated hand that a jaw gripper does not have;
 5. the hand lifts ``lift_height`` (10 cm), holds, then shakes: a horizontal
    circle of radius ``shake_amplitude`` at ``shake_frequency``;
 6. success: the object is lifted (its centre of mass rose at least
@@ -203,6 +211,7 @@ def build_model_xml(parts: ConvexParts, hand: HandConfig, config: TrialConfig) -
   </worldbody>
   <equality>
     <weld body1="target" body2="hand" solref="0.005 1"/>
+    <joint joint1="f1" joint2="f2" polycoef="0 1 0 0 0" solref="0.005 1"/>
   </equality>
   <contact>
     <exclude body1="hand" body2="finger1"/>
