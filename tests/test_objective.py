@@ -70,20 +70,4 @@ def test_the_shipped_example_configuration_loads():
     cfg = load_config(Path(__file__).parents[1] / "examples" / "balanced.toml")
     assert cfg.objective.form == "log" and cfg.objective.s0_mode == "achievable" and cfg.objective.f1_at_cap == "continuous"
     assert cfg.objective.w5 == 3.0 and cfg.objective.axis_scale == 0.04
-    assert cfg.objective.w6 == 4.0 and cfg.objective.tip_margin == 0.01
     assert cfg.search.pad_shifts == (0.0, 0.01375, 0.0275) and cfg.search.normal_tolerance_deg == 35.0
-
-
-def test_f6_enters_the_log_form_as_its_logarithm_and_is_left_out_at_weight_zero():
-    terms = {"F1": np.array([1.0, 1.0]), "F2": np.array([1.0, 1.0]), "F6": np.array([1.0, math.exp(0.5)])}
-    np.testing.assert_allclose(objective(terms, ObjectiveConfig(form="log", w6=4.0)), [0.0, 2.0])
-    np.testing.assert_allclose(objective(terms, ObjectiveConfig(form="log")), [0.0, 0.0])
-
-
-def test_bad_tip_margin_and_weight():
-    with pytest.raises(VoxgraspError, match="tip_margin"):
-        ObjectiveConfig(tip_margin=10.0)  # millimetres, not metres
-    with pytest.raises(VoxgraspError, match="tip_margin"):
-        ObjectiveConfig(tip_margin=float("nan"))
-    with pytest.raises(VoxgraspError, match="non-negative"):
-        ObjectiveConfig(w6=-1.0)

@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from conftest import dense_box
-from voxgrasp.grasp_search import SearchConfig
 from voxgrasp.objective import ObjectiveConfig, objective
 from voxgrasp.objects import make_object
 from voxgrasp.planner import PlanConfig, plan
@@ -154,26 +153,6 @@ def test_f5_is_left_out_by_default_and_pulls_the_grasp_axis_to_the_centre_of_mas
     dist = lambda g: np.linalg.norm(np.cross(g.contact2 - g.contact1, com - g.contact1)) / np.linalg.norm(g.contact2 - g.contact1)  # noqa: E731
     assert dist(r.grasps[0]) <= dist(base.grasps[0]) + 1e-9
     assert r.grasps[0].terms["F5"] == pytest.approx(1.0 + dist(r.grasps[0]) / 0.01)
-
-
-def test_f6_is_left_out_by_default_and_keeps_the_top_grasp_off_the_fingertips(box_plan):
-    assert "F6" not in box_plan.terms and all("F6" not in g.terms for g in box_plan.grasps)
-    cloud = make_object("box", seed=0, shape_error=PAPER_SHAPE_ERROR)
-    search = SearchConfig(pad_shifts=(0.0, 0.01375, 0.0275))  # P1 up to 2.5 mm from the fingertip
-    base_cfg = PlanConfig(search=search, objective=ObjectiveConfig(form="log", w1=1.0, w2=1.0))
-    cfg = PlanConfig(search=search, objective=ObjectiveConfig(form="log", w1=1.0, w2=1.0, w6=4.0, tip_margin=0.01))
-    r, base = plan(cloud, cfg, top=5), plan(cloud, base_cfg, top=5)
-    ok = np.isfinite(r.F)
-    np.testing.assert_array_equal(ok, np.isfinite(base.F))  # F6 is finite wherever the candidate is
-    np.testing.assert_allclose(r.F[ok], base.F[ok] + 4.0 * np.log(r.terms["F6"][ok]))
-    assert (r.terms["F6"][ok] > 1.0).any() and (r.terms["F6"][ok] == 1.0).any()  # the case exercises the term
-
-    def margin(g):  # the outer contact centre's distance from the fingertips, along the approach
-        o, a = g.hand2obj[:3, 3], g.approach
-        return 0.03 - max((g.contact1 - o) @ a, (g.contact2 - o) @ a)
-
-    assert margin(r.grasps[0]) >= min(margin(base.grasps[0]), 0.01) - 1e-9
-    assert r.grasps[0].terms["F6"] == pytest.approx(np.exp(max(0.0, 1 - margin(r.grasps[0]) / 0.01)))
 
 
 def test_bad_f1_at_cap():

@@ -167,7 +167,6 @@ def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(),
                "pad_shifts_m": list(config.plan.search.pad_shifts), "objective": config.plan.objective.form,
                "s0_mode": config.plan.objective.s0_mode, "f1_at_cap": config.plan.objective.f1_at_cap,
                "w5": config.plan.objective.w5, "axis_scale_m": config.plan.objective.axis_scale,
-               "w6": config.plan.objective.w6, "tip_margin_m": config.plan.objective.tip_margin,
                "resting_pose": sorted({getattr(o, "pose", "lowest") for o in objects}),
                "wall_s": round(time.perf_counter() - t0, 2)}
     for m in methods:
@@ -265,9 +264,7 @@ def _held(top1, seeds: int) -> str:
 
 
 def _f5_note(s: dict) -> str:
-    """The optional terms F5, F6 in the report's header (nothing when they are off)."""
-    note = f", F5 weight {s['w5']:g} at L = {1000 * s['axis_scale_m']:g} mm" if s.get("w5") else ""
-    return note + (f", F6 weight {s['w6']:g} at a tip margin of {1000 * s['tip_margin_m']:g} mm" if s.get("w6") else "")
+    return f", F5 weight {s['w5']:g} at L = {1000 * s['axis_scale_m']:g} mm" if s.get("w5") else ""
 
 
 def report_markdown(report: dict) -> str:

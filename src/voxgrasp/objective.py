@@ -45,12 +45,6 @@ class ObjectiveConfig:
         F5 is not computed.  Not the paper's; an option.
     axis_scale : float
         F5's length scale L, metres (F5 = 2 at d = L).
-    w6 : float
-        Weight of F6 = exp(max(0, 1 − m / ``tip_margin``)), m the distance of the outer contact
-        patch's centre from the fingertips (:func:`voxgrasp.contact_area.f6_tip_margin`).  0 (the
-        default, the paper's eq. 1): F6 is not computed.  Not the paper's; an option.
-    tip_margin : float
-        F6's margin, metres: contacts at least this far inside the pads have F6 = 1.
     s0_fraction : float
         S0 of eq. 2 as a fraction of the pad area.
     s0_mode : str
@@ -61,7 +55,7 @@ class ObjectiveConfig:
         achievable S0 the best contacts the object offers count as enough and F2 ranks among them.
         Where a full pad contact exists (every paper object) the two are the same.  Not the paper's; an option.
     form : str
-        ``"sum"``: eq. 1 as written.  ``"log"``: F1 and F2 (and F5, F6) enter as ``w1 ln F1 + w2 ln F2``
+        ``"sum"``: eq. 1 as written.  ``"log"``: F1 and F2 (and F5) enter as ``w1 ln F1 + w2 ln F2``
         (F3, F4 as in eq. 1).  Both F1 and F2 are ≥ 1, so their logarithms are ≥ 0, and the
         order among grasps with full contact (F1 = 1) is that of F2, as in eq. 1.  Where the
         contact is small, eq. 2's exp(S0/S) grows so fast that no gravity balance can change the
@@ -89,11 +83,9 @@ class ObjectiveConfig:
     f1_at_cap: str = "jump"
     w5: float = 0.0
     axis_scale: float = 0.01
-    w6: float = 0.0
-    tip_margin: float = 0.01
 
     def __post_init__(self) -> None:
-        if min(self.w1, self.w2, self.w3, self.w4, self.w5, self.w6) < 0 or self.s0_fraction <= 0:
+        if min(self.w1, self.w2, self.w3, self.w4, self.w5) < 0 or self.s0_fraction <= 0:
             raise VoxgraspError("objective weights must be non-negative and s0_fraction positive")
         if self.form not in ("sum", "log"):
             raise VoxgraspError(f"objective form must be 'sum' (the paper's eq. 1) or 'log', got {self.form!r}")
@@ -103,12 +95,10 @@ class ObjectiveConfig:
             raise VoxgraspError(f"f1_at_cap must be 'jump' (eq. 2) or 'continuous', got {self.f1_at_cap!r}")
         if not 0 < self.axis_scale <= 1.0:
             raise VoxgraspError(f"axis_scale is a length in metres (0 < L <= 1), got {self.axis_scale!r}")
-        if not 0 < self.tip_margin <= 0.1:
-            raise VoxgraspError(f"tip_margin is a length in metres (0 < m <= 0.1), got {self.tip_margin!r}")
 
     def weights(self) -> dict[str, float]:
         """Weight per term name."""
-        return {"F1": self.w1, "F2": self.w2, "F3": self.w3, "F4": self.w4, "F5": self.w5, "F6": self.w6}
+        return {"F1": self.w1, "F2": self.w2, "F3": self.w3, "F4": self.w4, "F5": self.w5}
 
 
 def objective(terms: dict[str, np.ndarray], config: ObjectiveConfig) -> np.ndarray:
@@ -117,7 +107,7 @@ def objective(terms: dict[str, np.ndarray], config: ObjectiveConfig) -> np.ndarr
     Parameters
     ----------
     terms : dict of str to ndarray
-        ``"F1"`` … ``"F6"``, each of the same shape.
+        ``"F1"`` … ``"F5"``, each of the same shape.
     config : ObjectiveConfig
 
     Returns
@@ -131,7 +121,7 @@ def objective(terms: dict[str, np.ndarray], config: ObjectiveConfig) -> np.ndarr
         if w[name] == 0:
             continue
         value = np.asarray(value, dtype=np.float64)
-        if config.form == "log" and name in ("F1", "F2", "F5", "F6"):
+        if config.form == "log" and name in ("F1", "F2", "F5"):
             with np.errstate(divide="ignore"):
                 value = np.log(value)
         part = w[name] * value

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import __version__
-from .contact_area import combine_contacts, f1_contact_area, f6_tip_margin
+from .contact_area import combine_contacts, f1_contact_area
 from .gravity_balance import centre_of_mass, f2_gravity_balance, f5_axis_distance, solid_columns
 from .grasp_search import REASON_KEYS, REASONS, Candidates, SearchConfig, search_candidates
 from .hand import HandConfig
@@ -202,7 +202,7 @@ class PlanResult:
 
 
 def score_candidates(model: VoxelModel, cand: Candidates, config: PlanConfig) -> tuple[np.ndarray, dict, np.ndarray]:
-    """F1, F2 (F5, F6 when their weights are positive) and F for every candidate.
+    """F1, F2 (F5 when its weight is positive) and F for every candidate.
 
     Returns
     -------
@@ -240,15 +240,6 @@ def score_candidates(model: VoxelModel, cand: Candidates, config: PlanConfig) ->
         F5 = np.full(shape, np.inf)
         F5.ravel()[idx] = f5
         terms["F5"], values["F5"] = F5, f5
-    if config.objective.w6 > 0:  # F6: how far the contacts sit inside the pads from the fingertips (off by default)
-        f6 = np.empty(0)
-        if len(idx):
-            ps, ks = np.divmod(idx, shape[1])
-            f6 = f6_tip_margin(cand.c1.reshape(-1, 3)[idx], cand.c2.reshape(-1, 3)[idx], cand.origin.reshape(-1, 3)[idx],
-                               cand.hand2obj(ps, ks)[:, :3, 0], pad_length=config.hand.pad_length, margin=config.objective.tip_margin)
-        F6 = np.full(shape, np.inf)
-        F6.ravel()[idx] = f6
-        terms["F6"], values["F6"] = F6, f6
     f = objective(values, config.objective)
     F = np.full(shape, np.inf)
     F.ravel()[idx] = np.where(np.isfinite(f2), f, np.inf)
