@@ -7,7 +7,7 @@ paired with every candidate base pose η (rings around the object facing it,
 stands at).  A pair is dropped without IK when the grasp centre is beyond the
 arm's reach from the shoulder.  The rest are visited in order of the lower
 bound ``L = F_grasp + w4 F4`` (F3 ≥ 0; F_grasp is the grasp's own F: w1 F1 + w2 F2 in eq. 1, or the
-log form's terms and F5, F6 when configured), and the search stops once L
+log form's terms and F5 when configured), and the search stops once L
 reaches the F of the ``top``-th best grasp found: no later pair can beat it.
 Per grasp and ring of base poses (one distance from the object), the
 poses come in order of F4 and the first one whose IK is accepted settles
@@ -263,7 +263,7 @@ def search_robot(grasps: list, cfg: RobotSearchConfig, weights: dict, *, top: in
     t_bases = time.perf_counter() - t0
     w3, w4 = weights["F3"], weights["F4"]
     G, B = len(grasps), len(etas)
-    # the grasp terms as the objective combined them (eq. 1's w1 F1 + w2 F2, or the log form, with F5, F6 if used)
+    # the grasp terms as the objective combined them (eq. 1's w1 F1 + w2 F2, or the log form, with F5 if used)
     base12 = np.array([g.F for g in grasps]) if G else np.zeros(0)
     hand2world = np.array([obj2world @ g.hand2obj for g in grasps]) if G else np.zeros((0, 4, 4))
     tool2hand = robot.tool2hand
