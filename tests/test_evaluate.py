@@ -128,3 +128,31 @@ def test_oracle_is_at_least_the_top1_and_names_the_first_held_rank():
     rep = evaluate([obj], EvalConfig(top_k=1, oracle=2))
     assert "oracle" in rep["summary"] and rep["summary"]["oracle_n"] == 2
     assert "first held rank" in report_markdown(rep)
+
+
+def test_the_planner_is_told_the_table_unless_asked_to_estimate_its_support_from_the_cloud(smoke_report):
+    import dataclasses
+
+    from voxgrasp.evaluate import evaluate_object
+    from voxgrasp.errors import VoxgraspError
+
+    assert smoke_report["summary"]["support"] == "table"
+    assert all(r["support_z_m"] == 0.0 for r in smoke_report["rows"])  # the judge's table top
+    assert "support plane: the table (z = 0)" in report_markdown(smoke_report)
+    # an 8 mm slab: with the paper's shape error (seed 2) its lowest surface voxel lies 5 mm under the table
+    import numpy as np
+    import trimesh
+
+    from voxgrasp.ycb import place_mesh
+
+    m = trimesh.creation.box([0.07, 0.05, 0.008])
+    slab = place_mesh("slab", np.asarray(m.vertices), np.asarray(m.faces))
+    cloud_row = evaluate_object(slab, EvalConfig(top_k=1, noise="paper", seed=2, support="cloud"))
+    table_row = evaluate_object(slab, EvalConfig(top_k=1, noise="paper", seed=2))
+    assert cloud_row["support_z_m"] == pytest.approx(-0.005) and table_row["support_z_m"] == 0.0
+    # a configuration that sets its own support plane keeps it
+    cfg = EvalConfig(top_k=1)
+    own = dataclasses.replace(cfg.plan, search=dataclasses.replace(cfg.plan.search, support_z=0.004))
+    assert EvalConfig(plan=own).plan_config().search.support_z == 0.004
+    with pytest.raises(VoxgraspError, match="support"):
+        EvalConfig(support="floor")

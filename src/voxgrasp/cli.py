@@ -471,7 +471,7 @@ def cmd_evaluate(args) -> int:
         raise VoxgraspError(f"--seeds must be at least 1, got {args.seeds}")
     show = wants_progress(quiet=args.quiet, json_output=args.json)
     plan_cfg = _plan_config(args)
-    base = EvalConfig(top_k=args.top, seed=args.seed, oracle=args.oracle, plan=plan_cfg)  # bad options fail before any loading
+    base = EvalConfig(top_k=args.top, seed=args.seed, oracle=args.oracle, support=args.support, plan=plan_cfg)  # bad options fail before any loading
     objects = _eval_objects(args.objects or ["ycb"], args.limit, show, pose=args.pose, hand=plan_cfg.hand)
     if not objects:
         raise VoxgraspError("no objects to evaluate")
@@ -697,6 +697,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--oracle", type=int, default=0, metavar="N",
                    help="also judge voxgrasp's N best distinct grasps: held if any holds (the ceiling of a better ranking)")
     s.add_argument("--limit", type=int, help="only the first N objects")
+    s.add_argument("--support", choices=["table", "cloud"], default="table",
+                   help="the planner's support plane: the judge's table, z = 0 (default: a robot knows its desk), "
+                        "or the lowest surface voxel of the observed cloud")
     s.add_argument("--hand", help="hand TOML file or preset (paper, katana)")
     s.add_argument("--pad-shifts", help="pad centre positions back from P1, metres (default 0: the paper's pad centred on P1)")
     s.add_argument("--config", help="TOML configuration file")

@@ -21,6 +21,7 @@ For each object (resting on the table, :mod:`voxgrasp.ycb`):
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from dataclasses import dataclass, field
@@ -55,6 +56,14 @@ class EvalConfig:
     seed : int
     n_points : int
         Samples drawn from each mesh.
+    support : str
+        Where the planner's support plane (the desk its fingers must stay above) comes from.
+        ``"table"`` (default): the judge's table top, z = 0 of the object frame — what a robot
+        that has found its desk knows (``voxgrasp plan --depth`` fits that plane to the depth
+        image); used unless the plan configuration sets ``search.support_z`` itself.
+        ``"cloud"``: the search's own default, the lowest surface voxel centre of the observed
+        cloud — with the paper's shape error up to 5 mm under the real table, which let fingers
+        be planned into it.
     oracle : int
         If positive, also judge voxgrasp's ``oracle`` best distinct grasps and record
         whether *any* of them holds (method ``"oracle"``: its top-1 is that, its
@@ -70,6 +79,7 @@ class EvalConfig:
     seed: int = 0
     n_points: int = 10_000
     oracle: int = 0
+    support: str = "table"
     plan: PlanConfig = field(default_factory=PlanConfig)
     trial: TrialConfig = field(default_factory=TrialConfig)
 
@@ -80,6 +90,14 @@ class EvalConfig:
             raise VoxgraspError("top_k must be at least 1")
         if self.oracle < 0:
             raise VoxgraspError("oracle must be 0 (off) or a number of grasps")
+        if self.support not in ("table", "cloud"):
+            raise VoxgraspError(f"support must be 'table' (the judge's table, z = 0) or 'cloud' (the lowest voxel), got {self.support!r}")
+
+    def plan_config(self) -> PlanConfig:
+        """The planner's configuration, with the table as its support plane where ``support`` says so."""
+        if self.support == "table" and self.plan.search.support_z is None:
+            return dataclasses.replace(self.plan, search=dataclasses.replace(self.plan.search, support_z=0.0))
+        return self.plan
 
 
 def topdown_baseline(cloud: OrientedPoints, hand) -> list[tuple[np.ndarray, float | None]]:
@@ -109,10 +127,11 @@ def evaluate_object(obj: PlacedObject, config: EvalConfig = EvalConfig(), *, ext
     cloud = observed_cloud(obj, n_points=config.n_points, seed=config.seed, shape_error=se)
     t0 = time.perf_counter()
     # distinct grasps are picked greedily in rank order: the first top_k of more are the top_k
-    result = plan(cloud, config.plan, top=max(config.top_k, config.oracle))
+    result = plan(cloud, config.plan_config(), top=max(config.top_k, config.oracle))
     t_plan = time.perf_counter() - t0
     judge = Judge(obj.parts, config.plan.hand, config.trial)
     row: dict = {"object": obj.name, "noise": config.noise, "points": len(cloud), "plan_s": round(t_plan, 4),
+                 "support_z_m": round(float(result.candidates.support_z), 6),
                  "feasible": result.n_feasible, "convex_parts": len(obj.parts)}
     ours = _trials(judge, [(g.hand2obj, g.width) for g in result.grasps[: config.top_k]])
     row["voxgrasp"] = _summary(ours, config.top_k)
@@ -164,7 +183,7 @@ def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(),
             failed = {"top1": False, "top1_reason": "error", "topk_rate": 0.0, "trials": 0, "failures": {"error": 1}, "trial_s": None}
             rows.append({"object": o.name, "noise": config.noise, "error": str(exc).splitlines()[0], **{m: dict(failed) for m in methods}})
     summary = {"objects": len(rows), "noise": config.noise, "top_k": config.top_k, "seed": config.seed, "oracle_n": config.oracle,
-               "pad_shifts_m": list(config.plan.search.pad_shifts), "objective": config.plan.objective.form,
+               "pad_shifts_m": list(config.plan.search.pad_shifts), "support": config.support, "objective": config.plan.objective.form,
                "s0_mode": config.plan.objective.s0_mode, "f1_at_cap": config.plan.objective.f1_at_cap,
                "w5": config.plan.objective.w5, "axis_scale_m": config.plan.objective.axis_scale,
                "resting_pose": sorted({getattr(o, "pose", "lowest") for o in objects}),
@@ -263,6 +282,11 @@ def _held(top1, seeds: int) -> str:
     return f"{int(round(float(top1) * seeds))}/{seeds}"
 
 
+def _support_note(s: dict) -> str:
+    """The planner's support plane in the report's header (reports before the option: the cloud's)."""
+    return {"table": ", support plane: the table (z = 0)", "cloud": ", support plane: the cloud's lowest voxel"}.get(s.get("support"), "")
+
+
 def _f5_note(s: dict) -> str:
     return f", F5 weight {s['w5']:g} at L = {1000 * s['axis_scale_m']:g} mm" if s.get("w5") else ""
 
@@ -276,7 +300,7 @@ def report_markdown(report: dict) -> str:
     if len(seeds) > 1:
         return _seeds_markdown(report, methods, seeds)
     lines = [f"# Evaluation — noise: {s['noise']}, top-K = {k}, seed {s['seed']}, {s['objects']} objects, pad shifts {s.get('pad_shifts_m', [0.0])} m, "
-             f"objective {s.get('objective', 'sum')} (S0: {s.get('s0_mode', 'pad')}, F1 at the cap: {s.get('f1_at_cap', 'jump')}{_f5_note(s)}), resting pose {', '.join(s.get('resting_pose', ['lowest']))}", "",
+             f"objective {s.get('objective', 'sum')} (S0: {s.get('s0_mode', 'pad')}, F1 at the cap: {s.get('f1_at_cap', 'jump')}{_f5_note(s)}), resting pose {', '.join(s.get('resting_pose', ['lowest']))}{_support_note(s)}", "",
              "| method | top-1 success | top-K mean success |", "|---|---:|---:|"]
     for m in methods:
         lines.append(f"| {m} | {100 * s[m]['top1_success']:.1f} % | {100 * s[m]['topk_mean']:.1f} % |")
@@ -303,7 +327,7 @@ def _seeds_markdown(report: dict, methods: list, seeds: list) -> str:
     n = len(seeds)
     lines = [f"# Evaluation — noise: {s['noise']}, top-K = {s['top_k']}, seeds {', '.join(map(str, seeds))}, {s['objects']} objects, "
              f"pad shifts {s.get('pad_shifts_m', [0.0])} m, objective {s.get('objective', 'sum')} (S0: {s.get('s0_mode', 'pad')}, F1 at the cap: {s.get('f1_at_cap', 'jump')}{_f5_note(s)}), "
-             f"resting pose {', '.join(s.get('resting_pose', ['lowest']))}", "",
+             f"resting pose {', '.join(s.get('resting_pose', ['lowest']))}{_support_note(s)}", "",
              f"Mean over {n} seeds (each seed: another observed cloud and shape error, another random draw), lowest–highest seed in brackets.", "",
              "| method | top-1 success | top-K mean success | top-1 per seed | top-K per seed |", "|---|---:|---:|---|---|"]
     pct = lambda xs: ", ".join(f"{100 * x:.1f}" for x in xs)  # noqa: E731
