@@ -1,10 +1,14 @@
+import dataclasses
 import json
 
+import numpy as np
 import pytest
+import trimesh
 
 from voxgrasp.cli import main
-from voxgrasp.evaluate import EvalConfig, evaluate, report_markdown, topdown_baseline
-from voxgrasp.ycb import load_ycb
+from voxgrasp.errors import VoxgraspError
+from voxgrasp.evaluate import EvalConfig, evaluate, evaluate_object, report_markdown, topdown_baseline
+from voxgrasp.ycb import load_ycb, place_mesh
 
 # three small, nearly convex YCB objects: no CoACD run, so the smoke test stays small
 SMOKE = ("018_plum", "014_lemon", "058_golf_ball")
@@ -43,8 +47,6 @@ def test_unknown_object_is_a_clear_error(capsys):
 
 
 def test_bad_noise():
-    from voxgrasp.errors import VoxgraspError
-
     with pytest.raises(VoxgraspError, match="noise"):
         EvalConfig(noise="loud")
 
@@ -76,7 +78,6 @@ def _fake_report(seed, held):
 
 
 def test_combine_seeds_means_ranges_and_per_object_shares():
-    from voxgrasp.errors import VoxgraspError
     from voxgrasp.evaluate import combine_seeds
 
     runs = [_fake_report(0, [True, True, False, True]), _fake_report(1, [True, False, False, True]), _fake_report(2, [True, True, True, True])]
@@ -131,20 +132,10 @@ def test_oracle_is_at_least_the_top1_and_names_the_first_held_rank():
 
 
 def test_the_planner_is_told_the_table_unless_asked_to_estimate_its_support_from_the_cloud(smoke_report):
-    import dataclasses
-
-    from voxgrasp.evaluate import evaluate_object
-    from voxgrasp.errors import VoxgraspError
-
     assert smoke_report["summary"]["support"] == "table"
     assert all(r["support_z_m"] == 0.0 for r in smoke_report["rows"])  # the judge's table top
     assert "support plane: the table (z = 0)" in report_markdown(smoke_report)
     # an 8 mm slab: with the paper's shape error (seed 2) its lowest surface voxel lies 5 mm under the table
-    import numpy as np
-    import trimesh
-
-    from voxgrasp.ycb import place_mesh
-
     m = trimesh.creation.box([0.07, 0.05, 0.008])
     slab = place_mesh("slab", np.asarray(m.vertices), np.asarray(m.faces))
     cloud_row = evaluate_object(slab, EvalConfig(top_k=1, noise="paper", seed=2, support="cloud"))

@@ -150,7 +150,7 @@ def test_an_object_turning_in_the_hand_is_reported_as_slipped_not_as_never_lifte
 def test_the_fingers_are_coupled_like_a_jaw_gripper():
     # A 60 mm flange on a post, held from the side with the closing axis vertical: the weight pushes along the
     # closing axis.  A jaw gripper's mechanism carries it: the fingers stay symmetric and the object does not sink
-    # in the hand (with two independent servos the lower finger was pushed fully open, 21 mm apart, 11 mm lost).
+    # in the hand (with two independent servos the lower finger was pushed fully open, 22 mm apart, 11 mm lost).
     import trimesh
 
     from voxgrasp.convex import ConvexParts
