@@ -6,6 +6,7 @@ from voxgrasp.figures import hand_boxes
 from voxgrasp.grasp_search import REASON_KEYS, SearchConfig, closing_basis, search_candidates
 from voxgrasp.hand import HandConfig
 from voxgrasp.objects import make_object
+from voxgrasp.oriented_points import OrientedPoints
 from voxgrasp.shape_error import PAPER_SHAPE_ERROR
 from voxgrasp.voxel_model import build_voxel_model
 
@@ -95,12 +96,34 @@ def test_hand_never_below_the_support_plane():
     ps, ks = np.nonzero(cand.feasible)
     assert len(ps) > 100
     for p, k in zip(ps, ks):
-        T = cand.hand2obj(p, k)
-        pre = T.copy()
-        pre[:3, 3] -= hand.approach_distance * T[:3, 0]
-        for pose in (T, pre):
-            low = min(f[..., 2].min() for f in hand_boxes(hand, pose, cand.width[p, k]).values())
-            assert low >= cand.support_z - 1e-9
+        assert _lowest_along_motion(hand, cand.hand2obj(p, k), cand.width[p, k]) >= cand.support_z - 1e-9
+
+
+def _lowest_along_motion(hand, T, width):
+    """The hand's lowest point at the pre-grasp pose (opened by the clearance), the grasp pose still
+    opened (the hand moves in open: the lower finger of a tilted closing axis is lowest there),
+    and the grasp pose closed to ``width``."""
+    pre = T.copy()
+    pre[:3, 3] -= hand.approach_distance * T[:3, 0]
+    opened = width + 2 * hand.approach_clearance
+    return min(f[..., 2].min() for pose, w in ((pre, opened), (T, opened), (T, width)) for f in hand_boxes(hand, pose, w).values())
+
+
+def test_the_open_fingers_stay_above_the_support_at_the_grasp_pose():
+    # a bar of radius 20 mm lying on the desk, held across its curved side with tilted closing axes: the
+    # lower finger, still opened by the clearance when the hand arrives, is lowest at the grasp pose
+    # (checking only the pre-grasp pose and the closed grasp let 248 of 1781 such grasps reach into the desk)
+    rng = np.random.default_rng(0)
+    n, r = 60_000, 0.02
+    th, x = rng.uniform(0, 2 * np.pi, n), rng.uniform(-0.05, 0.05, n)
+    normals = np.stack([np.zeros(n), np.cos(th), np.sin(th)], axis=1)
+    bar = build_voxel_model(OrientedPoints(np.stack([x, r * np.cos(th), r + r * np.sin(th)], axis=1), normals))
+    hand = HandConfig()
+    cand = search_candidates(bar, hand, SearchConfig(pad_shifts=(0.0, 0.0125, 0.025), support_z=0.0))
+    ps, rs = np.nonzero(cand.feasible)
+    assert len(ps) > 500
+    lows = np.array([_lowest_along_motion(hand, cand.hand2obj(p, k), cand.width[p, k]) for p, k in zip(ps, rs)])
+    assert lows.min() >= -1e-9
 
 
 def test_support_plane_can_be_raised():
@@ -171,15 +194,11 @@ def test_pad_shifts_let_the_hand_hold_a_low_object_from_above():
     K = plain.reason.shape[1]
     np.testing.assert_array_equal(shifted.reason[:, :K], plain.reason)  # shift 0 is the paper's search, unchanged
     assert shifted.feasible[:, K:].sum() > 0
-    # every shifted grasp keeps the whole hand above the desk, at the grasp and the pre-grasp pose
+    # every shifted grasp keeps the whole hand above the desk along its motion
     ps, rs = np.nonzero(shifted.feasible)
     for p, r in zip(ps[:300], rs[:300]):
         T = shifted.hand2obj(p, r)
-        pre = T.copy()
-        pre[:3, 3] -= hand.approach_distance * T[:3, 0]
-        for pose in (T, pre):
-            low_z = min(f[..., 2].min() for f in hand_boxes(hand, pose, shifted.width[p, r]).values())
-            assert low_z >= shifted.support_z - 1e-9
+        assert _lowest_along_motion(hand, T, shifted.width[p, r]) >= shifted.support_z - 1e-9
         # P1 is still under pad 1
         P1 = low.surface_centres[p]
         local = np.linalg.inv(T) @ np.append(P1, 1.0)

@@ -318,7 +318,7 @@ def _cell_lists(hand: HandConfig, v: float, K: int, H: int, shifts: tuple = (0.0
 def _below_support(cs, sn, shift_k, pz, uz, wz, ez, ax_lo, ax_hi, L, W, T, cd, max_open, D_app, clear, z_floor):
     """Whether the hand of rotation xi (cs, sn = cos xi, sin xi; pad centre ``shift_k`` back from P1) is below the support plane
     for every pad depth the axis column allows (d_front in [-cd, ax_lo], d_back in [ax_hi, ax_lo + max_open]):
-    each finger's lowest point at its highest over those depths, at the grasp and the pre-grasp pose."""
+    each finger's lowest point at its highest over those depths, at the pre-grasp pose and at the grasp pose opened and closed."""
     az = cs * uz + sn * wz
     bz = sn * uz - cs * wz
     pcz = pz - shift_k * az  # height of the pad centre
@@ -326,8 +326,9 @@ def _below_support(cs, sn, shift_k, pz, uz, wz, ez, ax_lo, ax_hi, L, W, T, cd, m
     hf = (ax_lo if ez > 0 else -cd) - T / 2
     hb = (ax_lo + max_open if ez > 0 else ax_hi) + T / 2
     best = 1e30
-    for shift in (0.0, -D_app):
-        extra = 0.0 if shift == 0.0 else clear
+    for pose in range(3):  # as in the full test: pre-grasp (open), grasp (still open), grasp (closed)
+        shift = -D_app if pose == 0 else 0.0
+        extra = 0.0 if pose == 2 else clear
         best = min(best, pcz + shift * az + (hf - extra) * ez - spread, pcz + shift * az + (hb + extra) * ez - spread)
     return best < z_floor - 1e-9
 
@@ -581,7 +582,9 @@ def _search_kernel(
                         continue  # rejected by the early support bound
                     cs = rot_cos[k]
                     sn = rot_sin[k]
-                    # support plane: lowest point of fingers and palm at the grasp and the pre-grasp pose
+                    # support plane: lowest point of fingers and palm along the motion — the pre-grasp pose
+                    # (fingers opened by the clearance), the grasp pose still opened (the hand moves in open,
+                    # and the lower finger of a tilted closing axis is then lowest), and closed to the width
                     az = cs * uz + sn * wz
                     bz = sn * uz - cs * wz
                     psh = rot_shift[k]
@@ -590,8 +593,9 @@ def _search_kernel(
                     ab = abs(bz)
                     ae = abs(ez)
                     low = 1e30
-                    for shift in (0.0, -D_app):
-                        extra = 0.0 if shift == 0.0 else clear
+                    for pose in range(3):
+                        shift = -D_app if pose == 0 else 0.0
+                        extra = 0.0 if pose == 2 else clear
                         zf1 = pcz + shift * az + (d_front - T / 2 - extra) * ez - (L / 2 * aa + W / 2 * ab + T / 2 * ae)
                         zf2 = pcz + shift * az + (d_back + T / 2 + extra) * ez - (L / 2 * aa + W / 2 * ab + T / 2 * ae)
                         zp = pcz + (shift - L / 2 - Pd / 2) * az + mid * ez - (Pd / 2 * aa + Pw / 2 * ab + Ph * ae)

@@ -128,15 +128,17 @@ def plan_scene(views: list[View], config: PlanConfig = PlanConfig(), scene: Scen
 
 
 def hand_boxes(hand2obj: np.ndarray, width: float, hand: HandConfig = HandConfig()) -> np.ndarray:
-    """Corners of the hand's boxes at the grasp and the pre-grasp pose, shape (48, 3), in the frame of ``hand2obj``.
+    """Corners of the hand's boxes along its motion, shape (72, 3), in the frame of ``hand2obj``.
 
-    Fingers 1 and 2 (outside the pads at ``±width/2``), the palm; the pre-grasp
-    pose is ``approach_distance`` back along the approach axis with each finger
-    opened by ``approach_clearance``.
+    Fingers 1 and 2 (outside the pads at ``±width/2``), the palm, at three poses: the
+    pre-grasp pose (``approach_distance`` back along the approach axis, each finger
+    opened by ``approach_clearance``), the grasp pose still opened so (the hand moves
+    in open), and the grasp pose closed to ``width``.  The straight motions between
+    them sweep nothing lower than these corners.
     """
     L, W, T = hand.pad_length, hand.pad_width, hand.finger_thickness
     boxes = []
-    for back, extra in ((0.0, 0.0), (hand.approach_distance, hand.approach_clearance)):
+    for back, extra in ((0.0, 0.0), (0.0, hand.approach_clearance), (hand.approach_distance, hand.approach_clearance)):
         w2 = width / 2 + extra
         boxes.append(([-L / 2 - back, L / 2 - back], [-w2 - T, -w2], [-W / 2, W / 2]))
         boxes.append(([-L / 2 - back, L / 2 - back], [w2, w2 + T], [-W / 2, W / 2]))
@@ -148,5 +150,5 @@ def hand_boxes(hand2obj: np.ndarray, width: float, hand: HandConfig = HandConfig
 
 
 def hand_lowest_point(hand2obj: np.ndarray, width: float, hand: HandConfig = HandConfig()) -> float:
-    """Lowest z of the hand (fingers, palm; grasp and pre-grasp pose) in the frame of ``hand2obj``, metres."""
+    """Lowest z of the hand (fingers, palm; pre-grasp pose, grasp pose open and closed) in the frame of ``hand2obj``, metres."""
     return float(hand_boxes(hand2obj, width, hand)[:, 2].min())
