@@ -96,23 +96,25 @@ def test_hand_never_below_the_support_plane():
     ps, ks = np.nonzero(cand.feasible)
     assert len(ps) > 100
     for p, k in zip(ps, ks):
-        assert _lowest_along_motion(hand, cand.hand2obj(p, k), cand.width[p, k]) >= cand.support_z - 1e-9
+        assert _lowest_along_motion(hand, cand.hand2obj(p, k), cand.width[p, k], cand.clearance[p, k]) >= cand.support_z - 1e-9
 
 
-def _lowest_along_motion(hand, T, width):
+def _lowest_along_motion(hand, T, width, clearance):
     """The hand's lowest point at the pre-grasp pose (opened by the clearance), the grasp pose still
     opened (the hand moves in open: the lower finger of a tilted closing axis is lowest there),
     and the grasp pose closed to ``width``."""
+    assert 0.0 <= clearance <= hand.approach_clearance
     pre = T.copy()
     pre[:3, 3] -= hand.approach_distance * T[:3, 0]
-    opened = width + 2 * hand.approach_clearance
+    opened = width + 2 * clearance
     return min(f[..., 2].min() for pose, w in ((pre, opened), (T, opened), (T, width)) for f in hand_boxes(hand, pose, w).values())
 
 
 def test_the_open_fingers_stay_above_the_support_at_the_grasp_pose():
     # a bar of radius 20 mm lying on the desk, held across its curved side with tilted closing axes: the
     # lower finger, still opened by the clearance when the hand arrives, is lowest at the grasp pose
-    # (checking only the pre-grasp pose and the closed grasp let 248 of 1781 such grasps reach into the desk)
+    # (checking only the pre-grasp pose and the closed grasp let 248 of 1781 such grasps reach into the desk);
+    # there the jaw opens by less than the clearance, as much as the desk allows
     rng = np.random.default_rng(0)
     n, r = 60_000, 0.02
     th, x = rng.uniform(0, 2 * np.pi, n), rng.uniform(-0.05, 0.05, n)
@@ -122,8 +124,15 @@ def test_the_open_fingers_stay_above_the_support_at_the_grasp_pose():
     cand = search_candidates(bar, hand, SearchConfig(pad_shifts=(0.0, 0.0125, 0.025), support_z=0.0))
     ps, rs = np.nonzero(cand.feasible)
     assert len(ps) > 500
-    lows = np.array([_lowest_along_motion(hand, cand.hand2obj(p, k), cand.width[p, k]) for p, k in zip(ps, rs)])
+    clear = cand.clearance[ps, rs]
+    lows = np.array([_lowest_along_motion(hand, cand.hand2obj(p, k), cand.width[p, k], c) for p, k, c in zip(ps, rs, clear)])
     assert lows.min() >= -1e-9
+    # the clearance is cut only where the desk is in the way: with less of it the hand would clear the desk
+    # by more than the rounding, and grasps far from the desk keep all of it
+    cut = clear < hand.approach_clearance - 1e-9
+    assert 0 < cut.sum() < len(clear)
+    assert np.all(lows[cut] <= 1e-6)
+    assert np.all(np.isnan(cand.clearance[~cand.feasible]))
 
 
 def test_support_plane_can_be_raised():
@@ -198,7 +207,7 @@ def test_pad_shifts_let_the_hand_hold_a_low_object_from_above():
     ps, rs = np.nonzero(shifted.feasible)
     for p, r in zip(ps[:300], rs[:300]):
         T = shifted.hand2obj(p, r)
-        assert _lowest_along_motion(hand, T, shifted.width[p, r]) >= shifted.support_z - 1e-9
+        assert _lowest_along_motion(hand, T, shifted.width[p, r], shifted.clearance[p, r]) >= shifted.support_z - 1e-9
         # P1 is still under pad 1
         P1 = low.surface_centres[p]
         local = np.linalg.inv(T) @ np.append(P1, 1.0)

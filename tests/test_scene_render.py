@@ -107,9 +107,9 @@ def test_partial_view_model_plans_where_the_front_alone_cannot(rendered):
 
 def _no_hand_below(sp, hand, world2true, margin):
     for g in sp.result.grasps:
-        low_obj = hand_lowest_point(g.hand2obj, g.width, hand)
+        low_obj = hand_lowest_point(g.hand2obj, g.width, hand, clearance=g.clearance)
         assert low_obj >= margin - 1e-6  # the planner's own frame: above the plane plus margin
-        low_true = hand_lowest_point(world2true @ sp.obj2world @ g.hand2obj, g.width, hand)
+        low_true = hand_lowest_point(world2true @ sp.obj2world @ g.hand2obj, g.width, hand, clearance=g.clearance)
         assert low_true >= 0.0  # and above the real desk
 
 

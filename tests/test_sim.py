@@ -170,3 +170,15 @@ def test_the_fingers_are_coupled_like_a_jaw_gripper():
     q1, q2 = judge.data.qpos[judge._f]
     assert r.success and abs(q1 - q2) < 1e-3
     assert r.lift > 0.1 - 0.002
+
+
+def test_the_grasp_clearance_sets_how_far_the_fingers_open(box_parts):
+    # a 30 mm side planned 4 mm too narrow: the hand's 5 mm clearance per finger still clears it on the way
+    # in, a grasp planned with none lands its fingers on the box's top
+    j = Judge(box_parts)
+    assert j.trial(top_grasp(), 0.026).success
+    assert j.trial(top_grasp(), 0.026, 0.005).success
+    assert not j.trial(top_grasp(), 0.026, 0.0).success
+    for bad in (-0.001, float("nan")):
+        with pytest.raises(VoxgraspError, match="clearance"):
+            j.trial(top_grasp(), 0.03, bad)

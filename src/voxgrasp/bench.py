@@ -121,8 +121,8 @@ def bench_judge(repeat: int) -> str:
     judge = Judge(convex_parts(v, f))
     grasps = plan(make_object("box", seed=0, shape_error=PAPER_SHAPE_ERROR), top=5).grasps
     n = len(grasps)
-    t = median_time(lambda: [judge.trial(g.hand2obj, g.width) for g in grasps], repeat) / n
-    ok = sum(judge.trial(g.hand2obj, g.width).success for g in grasps)
+    t = median_time(lambda: [judge.trial(g.hand2obj, g.width, g.clearance) for g in grasps], repeat) / n
+    ok = sum(judge.trial(g.hand2obj, g.width, g.clearance).success for g in grasps)
     rate = 1.0 / t
     speed = _table(["object", "trials timed", "held", "median s per trial", "trials per second", "target"],
                    [["paper's box, top-5 grasps", f"{n} x {repeat}", f"{ok}/{n}", f"{t:.4f}", f"{rate:.1f}", f"≥ 20 ({'met' if rate >= 20 else 'NOT met'})"]])

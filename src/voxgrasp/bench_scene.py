@@ -122,8 +122,8 @@ def _as_png(view):
     return View(np.round(view.depth * 1000.0) / 1000.0, view.camera)
 
 
-def _judge_all(judge, poses_widths):
-    return [judge.trial(T, w) for T, w in poses_widths]
+def _judge_all(judge, poses):
+    return [judge.trial(T, w, c) for T, w, c in poses]
 
 
 def bench_single_view(names, *, top_k: int = 5, config: PlanConfig = SHIFTED, progress: bool = False) -> tuple[str, dict]:
@@ -152,16 +152,16 @@ def bench_single_view(names, *, top_k: int = 5, config: PlanConfig = SHIFTED, pr
             try:
                 if m == "full cloud":
                     res = plan(observed_cloud(po, seed=0), full_cfg, top=top_k)
-                    poses = [(g.hand2obj, g.width) for g in res.grasps]
+                    poses = [(g.hand2obj, g.width, g.clearance) for g in res.grasps]
                 else:
                     sp = plan_scene(views3 if m == "three views" else [view], config, SceneConfig(complete=(m != "single view, no completion")),
                                     near=centre, top=top_k)
-                    poses = [(world2true @ T, g.width) for T, g in zip(sp.hand2world(), sp.result.grasps)]
+                    poses = [(world2true @ T, g.width, g.clearance) for T, g in zip(sp.hand2world(), sp.result.grasps)]
                 note = ""
             except VoxgraspError as exc:
                 poses, note = [], exc.reason
             plan_s = time.perf_counter() - t0
-            below = sum(hand_lowest_point(T, w, config.hand) < 0.0 for T, w in poses)
+            below = sum(hand_lowest_point(T, w, config.hand, clearance=c) < 0.0 for T, w, c in poses)
             results = _judge_all(judge, poses)
             s = stats[m]
             s["poses"] += len(poses)

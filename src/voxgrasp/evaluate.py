@@ -118,7 +118,8 @@ def topdown_baseline(cloud: OrientedPoints, hand) -> list[tuple[np.ndarray, floa
 
 
 def _trials(judge: Judge, poses) -> list:
-    return [judge.trial(T, w) for T, w in poses]
+    """Judge (hand2obj, width) or (hand2obj, width, clearance) tuples."""
+    return [judge.trial(*pose) for pose in poses]
 
 
 def evaluate_object(obj: PlacedObject, config: EvalConfig = EvalConfig(), *, external: dict[str, ExternalPlanner] | None = None) -> dict:
@@ -133,11 +134,11 @@ def evaluate_object(obj: PlacedObject, config: EvalConfig = EvalConfig(), *, ext
     row: dict = {"object": obj.name, "noise": config.noise, "points": len(cloud), "plan_s": round(t_plan, 4),
                  "support_z_m": round(float(result.candidates.support_z), 6),
                  "feasible": result.n_feasible, "convex_parts": len(obj.parts)}
-    ours = _trials(judge, [(g.hand2obj, g.width) for g in result.grasps[: config.top_k]])
+    ours = _trials(judge, [(g.hand2obj, g.width, g.clearance) for g in result.grasps[: config.top_k]])
     row["voxgrasp"] = _summary(ours, config.top_k)
     if config.oracle:
         more = result.grasps[: config.oracle]
-        trials = ours[: len(more)] + _trials(judge, [(g.hand2obj, g.width) for g in more[len(ours):]])
+        trials = ours[: len(more)] + _trials(judge, [(g.hand2obj, g.width, g.clearance) for g in more[len(ours):]])
         held = [i for i, r in enumerate(trials) if r.success]
         row["oracle"] = dict(_summary(trials, len(trials) or 1), top1=bool(held), first_held_rank=held[0] + 1 if held else None)
     if not result.grasps:
@@ -146,7 +147,8 @@ def evaluate_object(obj: PlacedObject, config: EvalConfig = EvalConfig(), *, ext
     feas = np.flatnonzero(np.isfinite(result.F.ravel()))
     pick = rng.choice(feas, size=min(config.top_k, len(feas)), replace=False) if len(feas) else np.array([], int)
     ps, ks = np.divmod(pick, result.F.shape[1])
-    rand = _trials(judge, [(result.candidates.hand2obj(p, k), float(result.candidates.width[p, k])) for p, k in zip(ps, ks)])
+    cand = result.candidates
+    rand = _trials(judge, [(cand.hand2obj(p, k), float(cand.width[p, k]), float(cand.clearance[p, k])) for p, k in zip(ps, ks)])
     row["random"] = _summary(rand, config.top_k)
     row["topdown"] = _summary(_trials(judge, topdown_baseline(cloud, config.plan.hand)), 1)
     for name, planner in (external or {}).items():

@@ -35,8 +35,12 @@ lies within ``contact_depth`` of that end.
   palm's span along the closing axis (``collision``); columns are taken as
   solid between their ``dmin`` and ``dmax``, which is conservative for
   concave columns.
-* No part of the hand, at the grasp or at the pre-grasp pose, may go below the
-  support plane (``support``).
+* No part of the hand may go below the support plane (``support``) along its
+  motion: at the pre-grasp pose and at the grasp pose with the fingers opened by
+  the approach clearance, and closed at the grasp pose.  The lower finger of a
+  tilted closing axis opens by less than the clearance where the desk is in the
+  way (down to none), as an engineer would open the jaw just enough there
+  (``Candidates.clearance``).
 
 Closing axes.  Surface voxels whose normals fall in the same direction bin
 (``axis_bin_deg``, 2° by default) share one closing axis, their mean normal:
@@ -177,6 +181,10 @@ class Candidates:
         Support plane used, m.
     seconds : float
         Wall time of the search.
+    clearance : ndarray or None
+        How far each finger opens beyond ``width`` as the hand moves in, m (NaN where infeasible):
+        the hand's ``approach_clearance``, or less where the lower finger would otherwise go below
+        the support plane (down to 0: it then arrives in the plane of its contact).
     """
 
     reason: np.ndarray
@@ -191,6 +199,7 @@ class Candidates:
     shift: np.ndarray
     support_z: float
     seconds: float
+    clearance: np.ndarray | None = None
 
     @property
     def feasible(self) -> np.ndarray:
@@ -318,18 +327,20 @@ def _cell_lists(hand: HandConfig, v: float, K: int, H: int, shifts: tuple = (0.0
 def _below_support(cs, sn, shift_k, pz, uz, wz, ez, ax_lo, ax_hi, L, W, T, cd, max_open, D_app, clear, z_floor):
     """Whether the hand of rotation xi (cs, sn = cos xi, sin xi; pad centre ``shift_k`` back from P1) is below the support plane
     for every pad depth the axis column allows (d_front in [-cd, ax_lo], d_back in [ax_hi, ax_lo + max_open]):
-    each finger's lowest point at its highest over those depths, at the pre-grasp pose and at the grasp pose opened and closed."""
+    each finger's lowest point at its highest over those depths and over the clearances it may open by
+    (0 to ``clear``), at the pre-grasp and the grasp pose."""
     az = cs * uz + sn * wz
     bz = sn * uz - cs * wz
     pcz = pz - shift_k * az  # height of the pad centre
     spread = L / 2 * abs(az) + W / 2 * abs(bz) + T / 2 * abs(ez)
     hf = (ax_lo if ez > 0 else -cd) - T / 2
     hb = (ax_lo + max_open if ez > 0 else ax_hi) + T / 2
+    # a relaxation of the full test: each finger opened by whichever clearance in [0, clear] keeps it higher
+    t1 = max(hf * ez, (hf - clear) * ez)
+    t2 = max(hb * ez, (hb + clear) * ez)
     best = 1e30
-    for pose in range(3):  # as in the full test: pre-grasp (open), grasp (still open), grasp (closed)
-        shift = -D_app if pose == 0 else 0.0
-        extra = 0.0 if pose == 2 else clear
-        best = min(best, pcz + shift * az + (hf - extra) * ez - spread, pcz + shift * az + (hb + extra) * ez - spread)
+    for shift in (0.0, -D_app):
+        best = min(best, pcz + shift * az + t1 - spread, pcz + shift * az + t2 - spread)
     return best < z_floor - 1e-9
 
 
@@ -395,7 +406,7 @@ def _search_kernel(
     v, H, K, rot_xi, rot_shift, slot_ptr, slot_rot, fp_ptr, fp_i, fp_j, fp_w, fp_lin, pm_ptr, pm_lin,
     L, W, max_open, T, Pd, Pw, clear, D_app,
     cd, cos_tol, min_area, min_consistency, z_floor, map_side, r_cells, cx, cy, cz,
-    reason, width_out, s1_out, s2_out, c1_out, c2_out, origin_out,
+    reason, width_out, s1_out, s2_out, c1_out, c2_out, origin_out, clear_out,
 ):
     M = centres.shape[0]
     ncell = map_side * map_side
@@ -583,8 +594,10 @@ def _search_kernel(
                     cs = rot_cos[k]
                     sn = rot_sin[k]
                     # support plane: lowest point of fingers and palm along the motion — the pre-grasp pose
-                    # (fingers opened by the clearance), the grasp pose still opened (the hand moves in open,
-                    # and the lower finger of a tilted closing axis is then lowest), and closed to the width
+                    # and the grasp pose with the fingers opened by the clearance c (the hand moves in open;
+                    # with a tilted closing axis the lower finger is lowest at the grasp pose), and closed to
+                    # the width.  Finger 1 moves by -c·ez as it opens, finger 2 by +c·ez: the lower one opens
+                    # by as much as the desk allows, at most ``clear`` (both by the same c: one mechanism)
                     az = cs * uz + sn * wz
                     bz = sn * uz - cs * wz
                     psh = rot_shift[k]
@@ -592,15 +605,24 @@ def _search_kernel(
                     aa = abs(az)
                     ab = abs(bz)
                     ae = abs(ez)
-                    low = 1e30
-                    for pose in range(3):
+                    spread_f = L / 2 * aa + W / 2 * ab + T / 2 * ae
+                    low = min(pcz + (d_front - T / 2) * ez - spread_f, pcz + (d_back + T / 2) * ez - spread_f)
+                    c_hi = clear
+                    c_lo = 0.0
+                    for pose in range(2):
                         shift = -D_app if pose == 0 else 0.0
-                        extra = 0.0 if pose == 2 else clear
-                        zf1 = pcz + shift * az + (d_front - T / 2 - extra) * ez - (L / 2 * aa + W / 2 * ab + T / 2 * ae)
-                        zf2 = pcz + shift * az + (d_back + T / 2 + extra) * ez - (L / 2 * aa + W / 2 * ab + T / 2 * ae)
-                        zp = pcz + (shift - L / 2 - Pd / 2) * az + mid * ez - (Pd / 2 * aa + Pw / 2 * ab + Ph * ae)
-                        low = min(low, zf1, zf2, zp)
-                    if low < z_floor - 1e-9:
+                        low = min(low, pcz + (shift - L / 2 - Pd / 2) * az + mid * ez - (Pd / 2 * aa + Pw / 2 * ab + Ph * ae))
+                        z1 = pcz + shift * az + (d_front - T / 2) * ez - spread_f
+                        z2 = pcz + shift * az + (d_back + T / 2) * ez - spread_f
+                        if ez > 1e-12:
+                            c_hi = min(c_hi, (z1 - z_floor) / ez)
+                            c_lo = max(c_lo, (z_floor - z2) / ez)
+                        elif ez < -1e-12:
+                            c_hi = min(c_hi, (z2 - z_floor) / -ez)
+                            c_lo = max(c_lo, (z_floor - z1) / -ez)
+                        else:
+                            low = min(low, z1, z2)
+                    if low < z_floor - 1e-9 or c_hi < c_lo - 1e-9:
                         reason[p, k] = 6
                         continue
                     if not counted:
@@ -649,6 +671,7 @@ def _search_kernel(
                         continue
                     reason[p, k] = 0
                     width_out[p, k] = width
+                    clear_out[p, k] = max(c_hi, 0.0)  # (c_hi may be a rounding under 0 where the closed finger touches the desk)
                     s1_out[p, k] = n1 * va
                     s2_out[p, k] = n2 * va
                     a1 = si1 / n1 * v
@@ -757,6 +780,7 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
     c1 = np.full((M, R, 3), np.nan)
     c2 = np.full((M, R, 3), np.nan)
     origin = np.full((M, R, 3), np.nan)
+    clearance = np.full((M, R), np.nan)
     _search_kernel(
         centres, normals, consistency, group_ptr, order.astype(np.int64),
         np.ascontiguousarray(ge), np.ascontiguousarray(gu), np.ascontiguousarray(gw),
@@ -767,7 +791,7 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
         config.contact_depth * v, float(np.cos(np.deg2rad(config.normal_tolerance_deg))), config.min_contact_area,
         config.min_normal_consistency, support_z + config.support_margin, int(map_side), int(r_cells),
         float(centroid[0]), float(centroid[1]), float(centroid[2]),
-        reason, width, s1, s2, c1, c2, origin,
+        reason, width, s1, s2, c1, c2, origin, clearance,
     )
     axes = np.stack([ge, gu, gw], axis=1)[labels]
-    return Candidates(reason, width, s1, s2, c1, c2, axes, origin, rot_xi, rot_shift, support_z, time.perf_counter() - t0)
+    return Candidates(reason, width, s1, s2, c1, c2, axes, origin, rot_xi, rot_shift, support_z, time.perf_counter() - t0, clearance)

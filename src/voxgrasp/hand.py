@@ -22,7 +22,10 @@ Geometry in the hand frame (metres)::
 with L = ``pad_length``, W = ``pad_width``, T = ``finger_thickness``,
 D = ``palm_depth``, Wp = ``palm_width``.  On the way in, the hand starts
 ``approach_distance`` back along ``-x`` with each finger opened by
-``approach_clearance`` beyond the grasp width, and moves straight in.
+``approach_clearance`` beyond the grasp width, and moves straight in; near the
+desk a grasp may open by less (the planner's per-grasp clearance, see
+:attr:`voxgrasp.grasp_search.Candidates.clearance`), so that the lower finger
+of a tilted closing axis stays above it.
 """
 
 from __future__ import annotations
@@ -57,7 +60,7 @@ class HandConfig:
     palm_width : float
         Palm size along the third axis, m.
     approach_clearance : float
-        Extra opening on each side while approaching, m.
+        Extra opening on each side while approaching, m (at most: less where the desk is in the way).
     approach_distance : float
         How far back along the approach axis the hand starts (pre-grasp), m.
     """

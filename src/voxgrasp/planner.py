@@ -69,6 +69,12 @@ class Grasp:
         Index of the surface voxel P1 in the voxel model.
     xi : float
         Rotation of the hand about P1's normal, radians.
+    placement : RobotPlacement or None
+        Where the robot stands and its arm's configuration (with the robot search).
+    clearance : float or None
+        How far each finger opens beyond ``width`` as the hand moves in, m: the hand's
+        ``approach_clearance``, or less where the desk is in the way of the lower finger
+        (:attr:`voxgrasp.grasp_search.Candidates.clearance`); ``None``: the hand's.
     """
 
     rank: int
@@ -83,6 +89,7 @@ class Grasp:
     p1: int
     xi: float
     placement: RobotPlacement | None = None
+    clearance: float | None = None
 
     @property
     def approach(self) -> np.ndarray:
@@ -111,6 +118,7 @@ class Grasp:
             "hand2obj": [r(row) for row in self.hand2obj],
             "p1_voxel": self.p1,
             "xi_rad": round(self.xi, 9),
+            **({"approach_clearance_m": round(self.clearance, 9)} if self.clearance is not None else {}),
             **({"robot": self.placement.to_dict()} if self.placement is not None else {}),
         }
 
@@ -332,6 +340,7 @@ def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(),
             hand2obj=pose,
             p1=int(p),
             xi=float(cand.xi[k]),
+            clearance=float(cand.clearance[p, k]) if cand.clearance is not None else None,
         )
         for rank, (p, k, pose) in enumerate(zip(ps, ks, poses), start=1)
     ]

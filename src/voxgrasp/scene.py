@@ -127,18 +127,20 @@ def plan_scene(views: list[View], config: PlanConfig = PlanConfig(), scene: Scen
     return ScenePlan(seg, result, completion)
 
 
-def hand_boxes(hand2obj: np.ndarray, width: float, hand: HandConfig = HandConfig()) -> np.ndarray:
+def hand_boxes(hand2obj: np.ndarray, width: float, hand: HandConfig = HandConfig(), *, clearance: float | None = None) -> np.ndarray:
     """Corners of the hand's boxes along its motion, shape (72, 3), in the frame of ``hand2obj``.
 
     Fingers 1 and 2 (outside the pads at ``±width/2``), the palm, at three poses: the
     pre-grasp pose (``approach_distance`` back along the approach axis, each finger
     opened by ``approach_clearance``), the grasp pose still opened so (the hand moves
     in open), and the grasp pose closed to ``width``.  The straight motions between
-    them sweep nothing lower than these corners.
+    them sweep nothing lower than these corners.  ``clearance``: the grasp's own
+    (:attr:`voxgrasp.planner.Grasp.clearance`), default the hand's ``approach_clearance``.
     """
     L, W, T = hand.pad_length, hand.pad_width, hand.finger_thickness
+    c = hand.approach_clearance if clearance is None else float(clearance)
     boxes = []
-    for back, extra in ((0.0, 0.0), (0.0, hand.approach_clearance), (hand.approach_distance, hand.approach_clearance)):
+    for back, extra in ((0.0, 0.0), (0.0, c), (hand.approach_distance, c)):
         w2 = width / 2 + extra
         boxes.append(([-L / 2 - back, L / 2 - back], [-w2 - T, -w2], [-W / 2, W / 2]))
         boxes.append(([-L / 2 - back, L / 2 - back], [w2, w2 + T], [-W / 2, W / 2]))
@@ -149,6 +151,6 @@ def hand_boxes(hand2obj: np.ndarray, width: float, hand: HandConfig = HandConfig
     return corners @ T4[:3, :3].T + T4[:3, 3]
 
 
-def hand_lowest_point(hand2obj: np.ndarray, width: float, hand: HandConfig = HandConfig()) -> float:
+def hand_lowest_point(hand2obj: np.ndarray, width: float, hand: HandConfig = HandConfig(), *, clearance: float | None = None) -> float:
     """Lowest z of the hand (fingers, palm; pre-grasp pose, grasp pose open and closed) in the frame of ``hand2obj``, metres."""
-    return float(hand_boxes(hand2obj, width, hand)[:, 2].min())
+    return float(hand_boxes(hand2obj, width, hand, clearance=clearance)[:, 2].min())

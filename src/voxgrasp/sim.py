@@ -6,7 +6,8 @@ A trial (all defaults documented in :class:`TrialConfig`):
    frame; the hand — built from the *same* :class:`~voxgrasp.hand.HandConfig`
    the planner uses: two finger pads on slide joints and a palm — starts at the
    pre-grasp pose, ``approach_distance`` back along its approach axis, fingers
-   opened to the grasp width plus ``approach_clearance`` on each side;
+   opened to the grasp width plus ``approach_clearance`` on each side (or the
+   planned grasp's own clearance, less where the desk is in the way);
 2. a hand that starts in contact with the object or the table fails
    (``start_collision``);
 3. the hand moves straight in to the grasp pose;
@@ -278,7 +279,7 @@ class Judge:
         self.data.mocap_pos[0] = pos
         self.data.mocap_quat[0] = q
 
-    def trial(self, hand2obj: np.ndarray, width: float | None = None) -> TrialResult:
+    def trial(self, hand2obj: np.ndarray, width: float | None = None, clearance: float | None = None) -> TrialResult:
         """Simulate one grasp.
 
         Parameters
@@ -288,6 +289,9 @@ class Judge:
         width : float, optional
             The planned opening, m; the fingers start opened to ``width + 2·approach_clearance``
             (at most the maximum opening).  ``None``: fully open.
+        clearance : float, optional
+            How far each finger opens beyond ``width`` as the hand moves in, m (a planned grasp's
+            :attr:`~voxgrasp.planner.Grasp.clearance`); ``None``: the hand's ``approach_clearance``.
         """
         t0 = time.perf_counter()
         mj, m, d, cfg, hand = self._mj, self.model, self.data, self.config, self.hand
@@ -297,7 +301,10 @@ class Judge:
         mj.mj_resetData(m, d)
         R, p = T[:3, :3], T[:3, 3]
         approach = R[:, 0]
-        opening = hand.max_opening if width is None else min(width + 2 * hand.approach_clearance, hand.max_opening)
+        if clearance is not None and not clearance >= 0:  # also refuses NaN
+            raise VoxgraspError(f"the approach clearance must be a non-negative length in metres, got {clearance!r}")
+        c = hand.approach_clearance if clearance is None else float(clearance)
+        opening = hand.max_opening if width is None else min(width + 2 * c, hand.max_opening)
         q_open = (hand.max_opening - opening) / 2
         for a in self._f:
             d.qpos[a] = q_open
