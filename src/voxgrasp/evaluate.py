@@ -16,7 +16,8 @@ For each object (resting on the table, :mod:`voxgrasp.ycb`):
      taking :class:`~voxgrasp.oriented_points.OrientedPoints` (metres, object
      frame, +z up) and returning poses in voxgrasp's hand frame (x approach,
      y closing, origin midway between the pads; see :mod:`voxgrasp.hand`) and
-     opening widths in metres (``None``: fully open), best first.
+     opening widths in metres (``None``: fully open), best first; a tuple may add a
+     third item, the approach clearance per finger in metres (default the hand's).
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ from .ycb import PlacedObject, observed_cloud
 
 __all__ = ["EvalConfig", "ExternalPlanner", "topdown_baseline", "evaluate_object", "evaluate", "combine_seeds", "report_markdown"]
 
-ExternalPlanner = Callable[[OrientedPoints], Sequence[tuple[np.ndarray, float | None]]]
+ExternalPlanner = Callable[[OrientedPoints], Sequence[tuple]]  # (hand2obj, width) or (hand2obj, width, clearance)
 
 
 @dataclass(frozen=True)
