@@ -133,6 +133,11 @@ def test_the_open_fingers_stay_above_the_support_at_the_grasp_pose():
     assert 0 < cut.sum() < len(clear)
     assert np.all(lows[cut] <= 1e-6)
     assert np.all(np.isnan(cand.clearance[~cand.feasible]))
+    # a least clearance of half a voxel: those that cannot open so far are dropped, the rest keep it
+    half = search_candidates(bar, hand, SearchConfig(pad_shifts=(0.0, 0.0125, 0.025), support_z=0.0, min_clearance=0.5))
+    assert half.feasible.sum() < len(ps)
+    assert np.nanmin(half.clearance) >= 0.5 * bar.voxel_size - 1e-9
+    np.testing.assert_array_equal(half.feasible, cand.feasible & (cand.clearance >= 0.5 * bar.voxel_size - 1e-9))
 
 
 def test_support_plane_can_be_raised():
@@ -192,6 +197,8 @@ def test_bad_search_config():
         SearchConfig(rotation_step_deg=7)
     with pytest.raises(VoxgraspError):
         SearchConfig(normal_tolerance_deg=95)
+    with pytest.raises(VoxgraspError, match="min_clearance"):
+        SearchConfig(min_clearance=float("nan"))
 
 
 def test_pad_shifts_let_the_hand_hold_a_low_object_from_above():

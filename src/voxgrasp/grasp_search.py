@@ -39,8 +39,8 @@ lies within ``contact_depth`` of that end.
   motion: at the pre-grasp pose and at the grasp pose with the fingers opened by
   the approach clearance, and closed at the grasp pose.  The lower finger of a
   tilted closing axis opens by less than the clearance where the desk is in the
-  way (down to none), as an engineer would open the jaw just enough there
-  (``Candidates.clearance``).
+  way (down to ``min_clearance``), as an engineer would open the jaw just enough
+  there (``Candidates.clearance``).
 
 Closing axes.  Surface voxels whose normals fall in the same direction bin
 (``axis_bin_deg``, 2° by default) share one closing axis, their mean normal:
@@ -108,6 +108,13 @@ class SearchConfig:
         Height of the support plane (desk), m; ``None``: the lowest surface voxel centre.
     support_margin : float
         The hand must stay this far above the support plane, m.
+    min_clearance : float
+        Near the desk a finger may open by less than the hand's ``approach_clearance`` as the hand
+        moves in, but by at least this much, in voxel edges (default 0: the lower finger may arrive
+        in the plane of its contact, which the search's collision tests already keep clear).  0.5
+        keeps the half voxel by which a surface voxel's centre may lie inside the real surface; on
+        the YCB evaluation that cost more grasps (the mustard bottle lying down keeps none) than
+        it saved from striking the object (README, Results).
     vertical_tolerance_deg : float
         Grasp axes this close to vertical get F2 = 1 (see :mod:`voxgrasp.gravity_balance`).
     pad_shifts : tuple of float
@@ -129,6 +136,7 @@ class SearchConfig:
     min_normal_consistency: float = 0.5
     support_z: float | None = None
     support_margin: float = 0.0
+    min_clearance: float = 0.0
     vertical_tolerance_deg: float = 10.0
     axis_bin_deg: float = 2.0
     pad_shifts: tuple = (0.0,)
@@ -142,6 +150,8 @@ class SearchConfig:
             raise VoxgraspError(f"rotation step must divide 360 degrees, got {self.rotation_step_deg}")
         if not 0 < self.normal_tolerance_deg < 90:
             raise VoxgraspError("normal tolerance must be between 0 and 90 degrees")
+        if not self.min_clearance >= 0:
+            raise VoxgraspError("min_clearance must be non-negative, in voxel edges")
         if self.contact_depth <= 0 or self.min_contact_area < 0:
             raise VoxgraspError("contact_depth must be positive and min_contact_area non-negative")
 
@@ -184,7 +194,7 @@ class Candidates:
     clearance : ndarray or None
         How far each finger opens beyond ``width`` as the hand moves in, m (NaN where infeasible):
         the hand's ``approach_clearance``, or less where the lower finger would otherwise go below
-        the support plane (down to 0: it then arrives in the plane of its contact).
+        the support plane (down to ``SearchConfig.min_clearance``).
     """
 
     reason: np.ndarray
@@ -404,7 +414,7 @@ def _clear_square(col, map_side, lo, n):
 def _search_kernel(
     centres, normals, consistency, group_ptr, group_members, ge, gu, gw,
     v, H, K, rot_xi, rot_shift, slot_ptr, slot_rot, fp_ptr, fp_i, fp_j, fp_w, fp_lin, pm_ptr, pm_lin,
-    L, W, max_open, T, Pd, Pw, clear, D_app,
+    L, W, max_open, T, Pd, Pw, clear, clear_min, D_app,
     cd, cos_tol, min_area, min_consistency, z_floor, map_side, r_cells, cx, cy, cz,
     reason, width_out, s1_out, s2_out, c1_out, c2_out, origin_out, clear_out,
 ):
@@ -622,7 +632,7 @@ def _search_kernel(
                             c_lo = max(c_lo, (z_floor - z1) / -ez)
                         else:
                             low = min(low, z1, z2)
-                    if low < z_floor - 1e-9 or c_hi < c_lo - 1e-9:
+                    if low < z_floor - 1e-9 or c_hi < max(c_lo, clear_min) - 1e-9:
                         reason[p, k] = 6
                         continue
                     if not counted:
@@ -787,7 +797,7 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
         float(v), int(H), int(R), rot_xi, rot_shift, slot_ptr, slot_rot,
         fp_ptr, fp_i.astype(np.float64), fp_j.astype(np.float64), fp_w, fp_i * map_side + fp_j, pm_ptr, pm_i * map_side + pm_j,
         hand.pad_length, hand.pad_width, hand.max_opening, hand.finger_thickness, hand.palm_depth,
-        hand.palm_width, hand.approach_clearance, hand.approach_distance,
+        hand.palm_width, hand.approach_clearance, min(config.min_clearance * v, hand.approach_clearance), hand.approach_distance,
         config.contact_depth * v, float(np.cos(np.deg2rad(config.normal_tolerance_deg))), config.min_contact_area,
         config.min_normal_consistency, support_z + config.support_margin, int(map_side), int(r_cells),
         float(centroid[0]), float(centroid[1]), float(centroid[2]),
