@@ -132,7 +132,7 @@ def hand_boxes(hand2obj: np.ndarray, width: float, hand: HandConfig = HandConfig
 
     Fingers 1 and 2 (outside the pads at ``±width/2``), the palm, at three poses: the
     pre-grasp pose (``approach_distance`` back along the approach axis, each finger
-    opened by ``approach_clearance``), the grasp pose still opened so (the hand moves
+    opened by ``approach_clearance``), the grasp pose with the fingers still so opened (the hand moves
     in open), and the grasp pose closed to ``width``.  The straight motions between
     them sweep nothing lower than these corners.  ``clearance``: the grasp's own
     (:attr:`voxgrasp.planner.Grasp.clearance`), default the hand's ``approach_clearance``.
