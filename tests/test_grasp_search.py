@@ -2,11 +2,11 @@ import numpy as np
 import pytest
 
 from conftest import dense_box
-from voxgrasp.figures import hand_boxes
 from voxgrasp.grasp_search import REASON_KEYS, SearchConfig, closing_basis, search_candidates
 from voxgrasp.hand import HandConfig
 from voxgrasp.objects import make_object
 from voxgrasp.oriented_points import OrientedPoints
+from voxgrasp.scene import hand_lowest_point
 from voxgrasp.shape_error import PAPER_SHAPE_ERROR
 from voxgrasp.voxel_model import build_voxel_model
 
@@ -102,12 +102,9 @@ def test_hand_never_below_the_support_plane():
 def _lowest_along_motion(hand, T, width, clearance):
     """The hand's lowest point at the pre-grasp pose (opened by the clearance), the grasp pose still
     opened (the hand moves in open: the lower finger of a tilted closing axis is lowest there),
-    and the grasp pose closed to ``width``."""
+    and the grasp pose closed to ``width`` (:func:`voxgrasp.scene.hand_lowest_point`, the judge's hand)."""
     assert 0.0 <= clearance <= hand.approach_clearance
-    pre = T.copy()
-    pre[:3, 3] -= hand.approach_distance * T[:3, 0]
-    opened = width + 2 * clearance
-    return min(f[..., 2].min() for pose, w in ((pre, opened), (T, opened), (T, width)) for f in hand_boxes(hand, pose, w).values())
+    return hand_lowest_point(T, width, hand, clearance=clearance)
 
 
 def test_the_open_fingers_stay_above_the_support_at_the_grasp_pose():

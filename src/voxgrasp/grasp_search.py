@@ -191,7 +191,7 @@ class Candidates:
         Support plane used, m.
     seconds : float
         Wall time of the search.
-    clearance : ndarray or None
+    clearance : ndarray
         How far each finger opens beyond ``width`` as the hand moves in, m (NaN where infeasible):
         the hand's ``approach_clearance``, or less where the lower finger would otherwise go below
         the support plane (down to ``SearchConfig.min_clearance``).
@@ -209,7 +209,7 @@ class Candidates:
     shift: np.ndarray
     support_z: float
     seconds: float
-    clearance: np.ndarray | None = None
+    clearance: np.ndarray
 
     @property
     def feasible(self) -> np.ndarray:

@@ -340,7 +340,7 @@ def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(),
             hand2obj=pose,
             p1=int(p),
             xi=float(cand.xi[k]),
-            clearance=float(cand.clearance[p, k]) if cand.clearance is not None else None,
+            clearance=float(cand.clearance[p, k]),
         )
         for rank, (p, k, pose) in enumerate(zip(ps, ks, poses), start=1)
     ]

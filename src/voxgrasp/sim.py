@@ -296,13 +296,13 @@ class Judge:
         t0 = time.perf_counter()
         mj, m, d, cfg, hand = self._mj, self.model, self.data, self.config, self.hand
         T = check_pose(hand2obj)
+        if clearance is not None and not clearance >= 0:  # also refuses NaN
+            raise VoxgraspError(f"the approach clearance must be a non-negative length in metres, got {clearance!r}")
         if width is not None and width > hand.max_opening + 1e-9:
             return TrialResult(False, "too_wide", 0.0, time.perf_counter() - t0)
         mj.mj_resetData(m, d)
         R, p = T[:3, :3], T[:3, 3]
         approach = R[:, 0]
-        if clearance is not None and not clearance >= 0:  # also refuses NaN
-            raise VoxgraspError(f"the approach clearance must be a non-negative length in metres, got {clearance!r}")
         c = hand.approach_clearance if clearance is None else float(clearance)
         opening = hand.max_opening if width is None else min(width + 2 * c, hand.max_opening)
         q_open = (hand.max_opening - opening) / 2
