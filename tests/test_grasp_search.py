@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from conftest import dense_box
+from voxgrasp.errors import VoxgraspError
 from voxgrasp.grasp_search import REASON_KEYS, SearchConfig, closing_basis, search_candidates
 from voxgrasp.hand import HandConfig
 from voxgrasp.objects import make_object
@@ -226,3 +227,35 @@ def test_bad_pad_shifts():
     m = build_voxel_model(make_object("sphere", seed=0))
     with pytest.raises(VoxgraspError, match="half the pad length"):
         search_candidates(m, config=SearchConfig(pad_shifts=(0.0, 0.05)))
+
+
+def test_mean_positions_measure_the_width_to_a_fraction_of_a_voxel():
+    # a 43 mm side, placed off the lattice: the voxel centres quantise the width to whole voxels
+    # (40 or 45 mm here), the voxels' mean points measure it to a fraction of a millimetre
+    rng = np.random.default_rng(2)
+    m = build_voxel_model(dense_box((0.07, 0.043, 0.06), 200_000, rng, centre=(0.0013, 0.0031, 0.03)))
+    for positions, lo, hi in (("means", 0.0, 0.5e-3), ("centres", 1.5e-3, 2.6e-3)):
+        cand = search_candidates(m, config=SearchConfig(positions=positions))
+        across = cand.feasible & (np.abs(cand.axes[:, 0, 1]) > 0.99)[:, None]  # closing along y
+        err = np.abs(cand.width[across] - 0.043)
+        assert across.sum() > 100
+        assert lo <= np.median(err) <= hi, (positions, np.median(err))
+    with pytest.raises(VoxgraspError, match="positions"):
+        SearchConfig(positions="corners")
+
+
+def test_the_jaw_never_opens_past_its_maximum_on_the_way_in():
+    # a 78 mm side under the 80 mm opening: the clearance across it is what is left, 1 mm a finger
+    # (the hand's 5 mm clearance elsewhere); no candidate opens past the maximum
+    rng = np.random.default_rng(5)
+    hand = HandConfig()
+    m = build_voxel_model(dense_box((0.078, 0.05, 0.06), 200_000, rng, centre=(0.0, 0.0, 0.03)))
+    cand = search_candidates(m, hand, SearchConfig(positions="means"))
+    ok = cand.feasible
+    assert np.all(cand.width[ok] + 2 * cand.clearance[ok] <= hand.max_opening + 1e-9)
+    across = ok & (np.abs(cand.axes[:, 0, 0]) > 0.99)[:, None]  # closing along x, across the 78 mm
+    assert across.sum() > 50
+    np.testing.assert_allclose(cand.clearance[across], (hand.max_opening - cand.width[across]) / 2, atol=1e-9)
+    assert np.all(cand.clearance[across] < 1.5e-3)
+    other = ok & (np.abs(cand.axes[:, 0, 1]) > 0.99)[:, None]
+    assert np.median(cand.clearance[other]) == pytest.approx(hand.approach_clearance)

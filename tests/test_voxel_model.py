@@ -133,10 +133,40 @@ def test_save_load_round_trip(tmp_path):
     np.testing.assert_array_equal(back.solid, m.solid)
     np.testing.assert_array_equal(back.surface_index, m.surface_index)
     np.testing.assert_array_equal(back.origin_index, m.origin_index)
+    np.testing.assert_array_equal(back.surface_points, m.surface_points)
     assert back.voxel_size == m.voxel_size and back.n_points == m.n_points
     (tmp_path / "bad.npz").write_bytes(b"junk")
     with pytest.raises(VoxgraspError, match="cannot read voxel model"):
         load_voxel_model(tmp_path / "bad.npz")
+
+
+def test_a_format_1_file_loads_with_the_centres_as_surface_points(tmp_path):
+    m = build_voxel_model(make_object("sphere", seed=0))
+    save_voxel_model(tmp_path / "m.npz", m)
+    with np.load(tmp_path / "m.npz") as z:
+        old = {k: z[k] for k in z.files if k != "surface_points"}
+    old["format"] = np.array("voxgrasp-voxel-model-1")
+    np.savez(tmp_path / "old.npz", **old)
+    back = load_voxel_model(tmp_path / "old.npz")
+    np.testing.assert_allclose(back.surface_points, m.surface_centres, atol=1e-12)
+
+
+@pytest.mark.parametrize("z0", [0.0123, 0.0149, 0.0101])
+def test_surface_points_lie_on_a_flat_face_anywhere_in_its_voxels(z0):
+    # oriented points exactly on the plane z = z0: every surface voxel's mean point is on it, to
+    # rounding, wherever the plane cuts the voxel layer; the voxel centres are up to half a voxel off
+    rng = np.random.default_rng(4)
+    xy = rng.uniform(-0.05, 0.05, (40_000, 2))
+    pts = np.column_stack([xy, np.full(len(xy), z0)])
+    nrm = np.tile([0.0, 0.0, 1.0], (len(pts), 1))
+    cube = make_object("box", seed=0)  # something with a volume, far from the plane, so the cloud is not flat
+    cloud = OrientedPoints(np.vstack([pts, cube.points + [0, 0, 0.2]]), np.vstack([nrm, cube.normals]))
+    m = build_voxel_model(cloud)
+    on = np.abs(m.surface_points[:, 2] - z0) < 0.01
+    assert on.sum() > 300
+    np.testing.assert_allclose(m.surface_points[on, 2], z0, atol=1e-12)
+    # and each mean point lies in its own voxel
+    np.testing.assert_array_equal(m.world_to_index(m.surface_points), m.surface_index)
 
 
 def test_thin_model_is_oriented_points_at_voxel_centres():

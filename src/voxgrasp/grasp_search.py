@@ -127,6 +127,11 @@ class SearchConfig:
         Closing axes are grouped in direction bins of about this size, degrees;
         the voxels of a group share one closing axis (their mean normal), so the
         columns are built once per group (0: one group per voxel, exact normals).
+    positions : {"centres", "means"}
+        Where a surface voxel lies for the search: ``"centres"`` (default), the voxel centre, as in
+        the paper; ``"means"``, the mean of its oriented points (``VoxelModel.surface_points``), so
+        that pad depths, opening widths and the desk clearance are measured to a fraction of a
+        voxel rather than to half a voxel.
     """
 
     rotation_step_deg: float = 10.0
@@ -140,8 +145,11 @@ class SearchConfig:
     vertical_tolerance_deg: float = 10.0
     axis_bin_deg: float = 2.0
     pad_shifts: tuple = (0.0,)
+    positions: str = "centres"
 
     def __post_init__(self) -> None:
+        if self.positions not in ("centres", "means"):
+            raise VoxgraspError(f"positions must be 'centres' or 'means', got {self.positions!r}")
         object.__setattr__(self, "pad_shifts", tuple(float(x) for x in self.pad_shifts))
         if not self.pad_shifts or self.pad_shifts[0] != 0.0 or min(self.pad_shifts) < 0:
             raise VoxgraspError("pad_shifts must start with 0 (the pad centred on P1) and be non-negative, in metres")
@@ -617,7 +625,8 @@ def _search_kernel(
                     ae = abs(ez)
                     spread_f = L / 2 * aa + W / 2 * ab + T / 2 * ae
                     low = min(pcz + (d_front - T / 2) * ez - spread_f, pcz + (d_back + T / 2) * ez - spread_f)
-                    c_hi = clear
+                    # (and the jaw cannot open past its maximum: a grasp as wide as that has no clearance)
+                    c_hi = min(clear, 0.5 * (max_open - width))
                     c_lo = 0.0
                     for pose in range(2):
                         shift = -D_app if pose == 0 else 0.0
@@ -761,7 +770,7 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
     t0 = time.perf_counter()
     v = model.voxel_size
     K = config.n_rotations
-    centres = np.ascontiguousarray(model.surface_centres, dtype=np.float64)
+    centres = np.ascontiguousarray(model.surface_points if config.positions == "means" else model.surface_centres, dtype=np.float64)
     normals = np.ascontiguousarray(model.surface_normals, dtype=np.float64)
     M = len(centres)
     ok_normal = np.linalg.norm(normals, axis=1) > 0.5

@@ -11,7 +11,10 @@ Thin model (surface voxels)
 ---------------------------
 Voxels holding at least ``min_points`` oriented points are kept; the others
 are deleted.  Each kept voxel becomes one oriented point at its centre whose
-normal is the mean of the normals inside it, re-normalised.  The length of
+normal is the mean of the normals inside it, re-normalised.  The mean of the
+points inside it is kept too (``surface_points``): where the surface lies in
+the voxel, to a fraction of a voxel — the grasp search measures the opening
+width from it (the centre alone may lie up to half a voxel off the surface).  The length of
 that mean before re-normalising, ``normal_consistency`` in [0, 1], says how
 well the normals agree (1: all parallel; near 0: a thin wall seen from both
 sides, or noise) — the grasp search can require a minimum.
@@ -122,6 +125,9 @@ class VoxelModel:
         cancel exactly).
     surface_counts : ndarray, shape (M,), int64
         Oriented points in each surface voxel.
+    surface_points : ndarray, shape (M, 3)
+        Mean position of the oriented points in each surface voxel, metres
+        (inside the voxel; on the sampled surface to a fraction of a voxel).
     normal_consistency : ndarray, shape (M,)
         Length of the mean normal before re-normalising, in [0, 1].
     n_points : int
@@ -138,6 +144,7 @@ class VoxelModel:
     surface_index: np.ndarray
     surface_normals: np.ndarray
     surface_counts: np.ndarray
+    surface_points: np.ndarray
     normal_consistency: np.ndarray
     n_points: int
     close_gaps_used: int = 0
@@ -287,8 +294,10 @@ def build_voxel_model(cloud: OrientedPoints, config: VoxelConfig = VoxelConfig()
         keep_lin = seen_lin[counts_all[seen_lin] >= config.min_points]
         counts = counts_all[keep_lin]
         sums = np.empty((len(keep_lin), 3))
+        psums = np.empty((len(keep_lin), 3))
         for a in range(3):
             sums[:, a] = np.bincount(lin, weights=nrm[:, a], minlength=ncell)[keep_lin]
+            psums[:, a] = np.bincount(lin, weights=p[:, a], minlength=ncell)[keep_lin]
     else:
         uniq, inv, cnt = np.unique(lin, return_inverse=True, return_counts=True)
         ok = cnt >= config.min_points
@@ -296,6 +305,9 @@ def build_voxel_model(cloud: OrientedPoints, config: VoxelConfig = VoxelConfig()
         s = np.zeros((len(uniq), 3))
         np.add.at(s, inv, nrm)
         sums = s[ok]
+        s = np.zeros((len(uniq), 3))
+        np.add.at(s, inv, p)
+        psums = s[ok]
     if len(keep_lin) == 0:
         raise VoxgraspError(
             f"no {v * 1000:g} mm voxel holds {config.min_points} points: the cloud is too sparse for this voxel size "
@@ -342,6 +354,7 @@ def build_voxel_model(cloud: OrientedPoints, config: VoxelConfig = VoxelConfig()
         surface_index=surface_index,
         surface_normals=normals,
         surface_counts=counts.astype(np.int64),
+        surface_points=psums / counts[:, None],
         normal_consistency=np.minimum(consistency, 1.0),
         n_points=len(cloud),
         close_gaps_used=used,
@@ -356,13 +369,14 @@ def save_voxel_model(path: str | os.PathLike, model: VoxelModel) -> None:
     with atomic_write(Path(path), "wb") as fh:
         np.savez_compressed(
             fh,
-            format=np.array("voxgrasp-voxel-model-1"),
+            format=np.array("voxgrasp-voxel-model-2"),
             voxel_size=np.array(model.voxel_size),
             origin_index=model.origin_index,
             solid=model.solid,
             surface_index=model.surface_index,
             surface_normals=model.surface_normals,
             surface_counts=model.surface_counts,
+            surface_points=model.surface_points,
             normal_consistency=model.normal_consistency,
             n_points=np.array(model.n_points),
             close_gaps_used=np.array(model.close_gaps_used),
@@ -374,8 +388,10 @@ def load_voxel_model(path: str | os.PathLike) -> VoxelModel:
     """Read a voxel model written by :func:`save_voxel_model`."""
     try:
         with np.load(path, allow_pickle=False) as z:
-            if "format" not in z.files or str(z["format"]) != "voxgrasp-voxel-model-1":
+            fmt = str(z["format"]) if "format" in z.files else ""
+            if fmt not in ("voxgrasp-voxel-model-1", "voxgrasp-voxel-model-2"):
                 raise VoxgraspError(f"{path}: not a voxgrasp voxel model")
+            lattice = (z["surface_index"] + z["origin_index"]) * float(z["voxel_size"])
             return VoxelModel(
                 voxel_size=float(z["voxel_size"]),
                 origin_index=z["origin_index"],
@@ -383,6 +399,8 @@ def load_voxel_model(path: str | os.PathLike) -> VoxelModel:
                 surface_index=z["surface_index"],
                 surface_normals=z["surface_normals"],
                 surface_counts=z["surface_counts"],
+                # format 1 kept no mean positions: the voxel centres stand in for them
+                surface_points=z["surface_points"] if fmt.endswith("-2") else lattice,
                 normal_consistency=z["normal_consistency"],
                 n_points=int(z["n_points"]),
                 close_gaps_used=int(z["close_gaps_used"]),
