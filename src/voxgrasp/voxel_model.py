@@ -13,8 +13,9 @@ Voxels holding at least ``min_points`` oriented points are kept; the others
 are deleted.  Each kept voxel becomes one oriented point at its centre whose
 normal is the mean of the normals inside it, re-normalised.  The mean of the
 points inside it is kept too (``surface_points``): where the surface lies in
-the voxel, to a fraction of a voxel — the grasp search measures the opening
-width from it (the centre alone may lie up to half a voxel off the surface).  The length of
+the voxel, to a fraction of a voxel — the grasp search can measure opening
+widths from it (``SearchConfig.positions``; the centre alone may lie up to
+half a voxel off the surface).  The length of
 that mean before re-normalising, ``normal_consistency`` in [0, 1], says how
 well the normals agree (1: all parallel; near 0: a thin wall seen from both
 sides, or noise) — the grasp search can require a minimum.
