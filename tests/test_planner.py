@@ -167,3 +167,34 @@ def test_bad_s0_mode():
 
     with pytest.raises(VoxgraspError, match="s0_mode"):
         ObjectiveConfig(s0_mode="object")
+
+
+@pytest.mark.parametrize("n", [2, 3])
+def test_antipodal_top_reorders_only_the_n_best(n):
+    cloud = make_object("bottle", seed=1, shape_error=PAPER_SHAPE_ERROR)
+    base = plan(cloud, top=6)
+    r = plan(cloud, PlanConfig(objective=ObjectiveConfig(antipodal_top=n)), top=6)
+    key = lambda g: (g.p1, round(g.xi, 9), round(g.hand2obj[2, 3], 9))  # noqa: E731
+    assert [x.rank for x in r.grasps] == list(range(1, 7))
+    # the same N grasps first, ordered by their worse pad's normal deviation; the rest as F ranks them
+    assert sorted(map(key, r.grasps[:n])) == sorted(map(key, base.grasps[:n]))
+    assert [key(g) for g in r.grasps[n:]] == [key(g) for g in base.grasps[n:]]
+    dev = [g.normal_deviation for g in r.grasps[:n]]
+    assert dev == sorted(dev)
+    assert [g.normal_deviation for g in base.grasps[:n]] != dev  # F alone ranks them otherwise here
+    # every grasp reports its deviation, in [0, pi], and the JSON carries it
+    assert all(0.0 <= g.normal_deviation <= np.pi for g in base.grasps)
+    assert "contact_normal_deviation_rad" in json.loads(json.dumps(r.to_dict()))["grasps"][0]
+
+
+def test_a_box_face_grasp_has_parallel_contact_normals():
+    r = plan(dense_box((0.05, 0.04, 0.06), 100_000, np.random.default_rng(0), centre=(0, 0, 0.03)), top=1)
+    assert np.degrees(r.grasps[0].normal_deviation) < 1.0
+
+
+def test_bad_antipodal_top():
+    from voxgrasp.errors import VoxgraspError
+
+    for bad in (-1, 2.5, True):
+        with pytest.raises(VoxgraspError, match="antipodal_top"):
+            ObjectiveConfig(antipodal_top=bad)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import __version__
-from .contact_area import combine_contacts, f1_contact_area
+from .contact_area import combine_contacts, contact_normal_deviation, f1_contact_area
 from .gravity_balance import centre_of_mass, f2_gravity_balance, f5_axis_distance, solid_columns
 from .grasp_search import REASON_KEYS, REASONS, Candidates, SearchConfig, search_candidates
 from .hand import HandConfig
@@ -75,6 +75,9 @@ class Grasp:
         How far each finger opens beyond ``width`` as the hand moves in, m: the hand's
         ``approach_clearance``, or less where the desk is in the way of the lower finger
         (:attr:`voxgrasp.grasp_search.Candidates.clearance`); ``None``: the hand's.
+    normal_deviation : float or None
+        The larger of the two pads' contact-normal deviations from the closing axis, radians
+        (:func:`voxgrasp.contact_area.contact_normal_deviation`; 0: faces parallel to the pads).
     """
 
     rank: int
@@ -90,6 +93,7 @@ class Grasp:
     xi: float
     placement: RobotPlacement | None = None
     clearance: float | None = None
+    normal_deviation: float | None = None
 
     @property
     def approach(self) -> np.ndarray:
@@ -119,6 +123,7 @@ class Grasp:
             "p1_voxel": self.p1,
             "xi_rad": round(self.xi, 9),
             **({"approach_clearance_m": round(self.clearance, 9)} if self.clearance is not None else {}),
+            **({"contact_normal_deviation_rad": round(self.normal_deviation, 9)} if self.normal_deviation is not None else {}),
             **({"robot": self.placement.to_dict()} if self.placement is not None else {}),
         }
 
@@ -288,6 +293,14 @@ def _distinct(cand: Candidates, ranked: np.ndarray, K: int, top: int, voxel: flo
     return np.array(chosen, dtype=np.int64)
 
 
+def _normal_deviation(model: VoxelModel, config: PlanConfig, hand2obj: np.ndarray, width: float) -> float:
+    """The larger pad's contact-normal deviation of one grasp, radians (positions as the search took them)."""
+    pts = model.surface_points if config.search.positions == "means" else model.surface_centres
+    dev = contact_normal_deviation(pts, model.surface_normals, hand2obj, width, pad_length=config.hand.pad_length,
+                                   pad_width=config.hand.pad_width, depth=config.search.contact_depth * model.voxel_size)
+    return float(dev.max())
+
+
 def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(), *, top: int = 10, distinct: bool = True) -> PlanResult:
     """Plan jaw-gripper grasps for an object.
 
@@ -341,9 +354,15 @@ def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(),
             p1=int(p),
             xi=float(cand.xi[k]),
             clearance=float(cand.clearance[p, k]),
+            normal_deviation=_normal_deviation(model, config, pose, float(cand.width[p, k])),
         )
         for rank, (p, k, pose) in enumerate(zip(ps, ks, poses), start=1)
     ]
+    n_anti = min(config.objective.antipodal_top, len(grasps))
+    if n_anti >= 2:
+        # the N best re-ordered by antipodality (ties: F's order), the rest after them as F ranks them
+        head = sorted(grasps[:n_anti], key=lambda g: (g.normal_deviation, g.rank))
+        grasps = [dataclasses.replace(g, rank=r) for r, g in enumerate(head + grasps[n_anti:], start=1)]
     timings["score"] = time.perf_counter() - t2
     robot_stats = None
     if config.robot.enabled:
