@@ -50,7 +50,9 @@ class ObjectiveConfig:
         are re-ordered by their contact normals' antipodality — the larger of the two pads'
         deviations (:func:`voxgrasp.contact_area.contact_normal_deviation`), smallest first, ties by
         F — and the rest follow by F.  With N = 2, of the two best grasps the one whose faces are
-        nearer parallel to the pads comes first (N = 1 changes nothing).  Not the paper's; an option.
+        nearer parallel to the pads comes first (N = 1 changes nothing).  With the robot search the
+        full F (F3, F4 included) orders the reachable grasps, and this has no effect.  Not the paper's;
+        an option.
     s0_fraction : float
         S0 of eq. 2 as a fraction of the pad area.
     s0_mode : str
