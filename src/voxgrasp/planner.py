@@ -293,14 +293,6 @@ def _distinct(cand: Candidates, ranked: np.ndarray, K: int, top: int, voxel: flo
     return np.array(chosen, dtype=np.int64)
 
 
-def _normal_deviation(model: VoxelModel, config: PlanConfig, hand2obj: np.ndarray, width: float) -> float:
-    """The larger pad's contact-normal deviation of one grasp, radians (positions as the search took them)."""
-    pts = model.surface_points if config.search.positions == "means" else model.surface_centres
-    dev = contact_normal_deviation(pts, model.surface_normals, hand2obj, width, pad_length=config.hand.pad_length,
-                                   pad_width=config.hand.pad_width, depth=config.search.contact_depth * model.voxel_size)
-    return float(dev.max())
-
-
 def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(), *, top: int = 10, distinct: bool = True) -> PlanResult:
     """Plan jaw-gripper grasps for an object.
 
@@ -340,6 +332,9 @@ def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(),
     order = _distinct(cand, ranked, K, n_keep, model.voxel_size) if distinct else ranked[: max(0, n_keep)]
     ps, ks = np.divmod(order, K)
     poses = cand.hand2obj(ps, ks)
+    # contact normals from the surface voxels where the search placed them
+    surface = model.surface_points if config.search.positions == "means" else model.surface_centres
+    pads = dict(pad_length=config.hand.pad_length, pad_width=config.hand.pad_width, depth=config.search.contact_depth * model.voxel_size)
     grasps = [
         Grasp(
             rank=rank,
@@ -354,7 +349,7 @@ def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(),
             p1=int(p),
             xi=float(cand.xi[k]),
             clearance=float(cand.clearance[p, k]),
-            normal_deviation=_normal_deviation(model, config, pose, float(cand.width[p, k])),
+            normal_deviation=float(contact_normal_deviation(surface, model.surface_normals, pose, float(cand.width[p, k]), **pads).max()),
         )
         for rank, (p, k, pose) in enumerate(zip(ps, ks, poses), start=1)
     ]

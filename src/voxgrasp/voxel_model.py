@@ -392,7 +392,6 @@ def load_voxel_model(path: str | os.PathLike) -> VoxelModel:
             fmt = str(z["format"]) if "format" in z.files else ""
             if fmt not in ("voxgrasp-voxel-model-1", "voxgrasp-voxel-model-2"):
                 raise VoxgraspError(f"{path}: not a voxgrasp voxel model")
-            lattice = (z["surface_index"] + z["origin_index"]) * float(z["voxel_size"])
             return VoxelModel(
                 voxel_size=float(z["voxel_size"]),
                 origin_index=z["origin_index"],
@@ -401,7 +400,8 @@ def load_voxel_model(path: str | os.PathLike) -> VoxelModel:
                 surface_normals=z["surface_normals"],
                 surface_counts=z["surface_counts"],
                 # format 1 kept no mean positions: the voxel centres stand in for them
-                surface_points=z["surface_points"] if fmt.endswith("-2") else lattice,
+                surface_points=(z["surface_points"] if fmt.endswith("-2")
+                                else (z["surface_index"] + z["origin_index"]) * float(z["voxel_size"])),
                 normal_consistency=z["normal_consistency"],
                 n_points=int(z["n_points"]),
                 close_gaps_used=int(z["close_gaps_used"]),
