@@ -10,8 +10,8 @@ For each object (resting on the table, :mod:`voxgrasp.ycb`):
    * ``random``: K feasible candidates of voxgrasp's own search drawn at random
      (seeded) — what the ranking by F adds;
    * ``topdown``: one grasp straight down through the cloud's centroid, closing
-     across its narrower horizontal side, fingers fully open — what a
-     hand-written heuristic gets;
+     across its narrower horizontal side, fingers fully open, pad tips no lower
+     than 5 mm above the table — what a hand-written heuristic gets;
    * any **external planner**: a callable ``planner(cloud) -> [(hand2obj, width), ...]``
      taking :class:`~voxgrasp.oriented_points.OrientedPoints` (metres, object
      frame, +z up) and returning poses in voxgrasp's hand frame (x approach,
@@ -102,7 +102,11 @@ class EvalConfig:
 
 
 def topdown_baseline(cloud: OrientedPoints, hand) -> list[tuple[np.ndarray, float | None]]:
-    """One top-down grasp through the centroid, closing across the narrower horizontal side."""
+    """One top-down grasp through the centroid, closing across the narrower horizontal side.
+
+    The table top is z = 0 (as in this harness, where the planner is told so too).  The hand goes down
+    to the centroid's height, but no lower than the pad tips 5 mm above the table (or half the object's
+    height above it, for objects lower than 10 mm)."""
     p = cloud.points
     c = p.mean(axis=0)
     xy = p[:, :2] - c[:2]
@@ -114,7 +118,7 @@ def topdown_baseline(cloud: OrientedPoints, hand) -> list[tuple[np.ndarray, floa
     T[:3, 1] = closing
     T[:3, 2] = np.cross(approach, closing)
     top = p[:, 2].max()
-    T[:3, 3] = [c[0], c[1], min(max(c[2], hand.pad_length / 2 + 0.005), top)]
+    T[:3, 3] = [c[0], c[1], max(c[2], hand.pad_length / 2 + min(0.005, top / 2))]
     return [(T, None)]
 
 

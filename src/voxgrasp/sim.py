@@ -9,7 +9,9 @@ A trial (all defaults documented in :class:`TrialConfig`):
    opened to the grasp width plus ``approach_clearance`` on each side (or the
    planned grasp's own clearance, less where the desk is in the way);
 2. a hand that starts in contact with the object or the table fails
-   (``start_collision``);
+   (``start_collision``); so does one that would reach into the table at the
+   grasp pose (``table_collision``: the way in is blocked, and the welded hand
+   would otherwise be pushed aside by the table's contacts as if it were soft);
 3. the hand moves straight in to the grasp pose;
 4. the fingers close with speed-limited position servos whose forces are
    capped at ``squeeze_force`` each; the two fingers are coupled by an
@@ -57,6 +59,7 @@ __all__ = ["TrialConfig", "TrialResult", "Judge", "build_model_xml", "check_pose
 FAIL_REASONS = {
     "success": "held after lift and shake",
     "start_collision": "the hand starts in collision with the object or the table",
+    "table_collision": "the hand at the grasp pose (fingers still open) reaches into the table",
     "too_wide": "the grasp is wider than the hand's maximum opening",
     "not_lifted": "the object was not lifted (never held, or it fell back to the table)",
     "slipped": "the object is still between the pads and off the table, but it turned or slid in the hand: "
@@ -164,6 +167,18 @@ def check_pose(hand2obj: np.ndarray) -> np.ndarray:
 
 def _fmt(a) -> str:
     return " ".join(f"{x:.9g}" for x in np.ravel(a))
+
+
+def _lowest_point(hand: HandConfig, hand2obj: np.ndarray, q: float) -> float:
+    """Height of the lowest corner of the palm and pads (boxes of :func:`build_model_xml`) at ``hand2obj``,
+    each finger slid ``q`` in from fully open, m (the table top is z = 0)."""
+    L, W, T = hand.pad_length, hand.pad_width, hand.finger_thickness
+    y = hand.max_opening / 2 - q + T / 2  # pad centres
+    centres = np.array([[-L / 2 - hand.palm_depth / 2, 0, 0], [0, -y, 0], [0, y, 0]])
+    halves = np.array([[hand.palm_depth / 2, hand.max_opening / 2 + T, hand.palm_width / 2], [L / 2, T / 2, W / 2], [L / 2, T / 2, W / 2]])
+    R, o = hand2obj[:3, :3], hand2obj[:3, 3]
+    # the lowest corner of a box: its centre's height less the half-extents projected on z
+    return float(np.min(centres @ R[2] + o[2] - halves @ np.abs(R[2])))
 
 
 def build_model_xml(parts: ConvexParts, hand: HandConfig, config: TrialConfig) -> str:
@@ -318,6 +333,9 @@ class Judge:
             pair = {g1, g2}
             if pair & self._hand_geoms and (pair & self._object_geoms or self._table in pair) and dist < -5e-4:
                 return TrialResult(False, "start_collision", 0.0, time.perf_counter() - t0)
+        # the pads only move towards each other as they close: the open hand is the lowest
+        if _lowest_point(hand, T, q_open) < -5e-4:
+            return TrialResult(False, "table_collision", 0.0, time.perf_counter() - t0)
         z0 = float(d.xipos[self._obj_body, 2])  # the centre of mass (see the module docstring)
         dt = cfg.timestep
         steps = lambda s: max(1, int(round(s / dt)))  # noqa: E731
