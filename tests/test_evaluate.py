@@ -152,7 +152,7 @@ def test_the_planner_is_told_the_table_unless_asked_to_estimate_its_support_from
 @pytest.mark.parametrize("height", [0.06, 0.014, 0.004])
 def test_the_topdown_baseline_keeps_the_hand_out_of_the_table_and_reaches_the_object(height):
     from voxgrasp.oriented_points import OrientedPoints
-    from voxgrasp.sim import _lowest_point
+    from voxgrasp.hand import hand_lowest_point
 
     rng = np.random.default_rng(0)
     pts = rng.uniform([-0.05, -0.03, 0.0], [0.05, 0.03, height], size=(500, 3))
@@ -160,6 +160,6 @@ def test_the_topdown_baseline_keeps_the_hand_out_of_the_table_and_reaches_the_ob
     hand = EvalConfig().plan.hand
     (T, width), = topdown_baseline(cloud, hand)
     tips = T[2, 3] - hand.pad_length / 2
-    assert _lowest_point(hand, T, 0.0) >= tips - 1e-12 and tips > 0  # the pad tips are the lowest, above the table
+    assert hand_lowest_point(T, hand.max_opening, hand, clearance=0.0) >= tips - 1e-12 and tips > 0  # the pad tips are the lowest, above the table
     assert tips < pts[:, 2].max()  # and the pads reach the object
     assert np.isclose(tips, min(0.005, pts[:, 2].max() / 2)) or T[2, 3] == pytest.approx(pts[:, 2].mean())

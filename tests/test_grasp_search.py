@@ -259,3 +259,51 @@ def test_the_jaw_never_opens_past_its_maximum_on_the_way_in():
     assert np.all(cand.clearance[across] < 1.5e-3)
     other = ok & (np.abs(cand.axes[:, 0, 1]) > 0.99)[:, None]
     assert np.median(cand.clearance[other]) == pytest.approx(hand.approach_clearance)
+
+
+def test_level_normals_drops_the_vertical_component_of_near_horizontal_normals_only():
+    from voxgrasp.grasp_search import level_normals
+
+    t = np.deg2rad
+    n = np.array([[0.9 * np.cos(t(10)), 0, 0.9 * np.sin(t(10))],  # 10° up, length 0.9
+                  [np.cos(t(20)), 0, -np.sin(t(20))],  # 20° down
+                  [0, 0, 1.0], [0, 0, 0]])
+    out = level_normals(n, 15.0)
+    np.testing.assert_allclose(out[0], [0.9, 0, 0])  # levelled, length kept
+    np.testing.assert_array_equal(out[1:], n[1:])  # beyond the angle, vertical, or empty: unchanged
+    np.testing.assert_array_equal(level_normals(n, 0.0), n)
+    np.testing.assert_allclose(level_normals(n, 25.0)[1], [1, 0, 0])
+    with pytest.raises(VoxgraspError, match="level_deg"):
+        SearchConfig(level_deg=90.0)
+    with pytest.raises(VoxgraspError, match="level_deg"):
+        SearchConfig(level_deg=float("nan"))
+
+
+def test_levelled_side_walls_are_closed_on_horizontally_whatever_their_tilt():
+    import dataclasses
+
+    rng = np.random.default_rng(2)
+    low = build_voxel_model(dense_box((0.03, 0.12, 0.025), 100_000, rng, centre=(0, 0, 0.0125)))
+    n = low.surface_normals.copy()
+    side = np.abs(n[:, 2]) < 1e-9
+    assert side.sum() > 20
+    # tilt the pure side walls' normals 8° upwards, as a voxel on an edge or the shape error would
+    h = np.hypot(n[side, 0], n[side, 1])
+    length = np.linalg.norm(n[side], axis=1)
+    n[side, :2] *= (length * np.cos(np.deg2rad(8)) / h)[:, None]
+    n[side, 2] = length * np.sin(np.deg2rad(8))
+    tilted = dataclasses.replace(low, surface_normals=n)
+    hand = HandConfig()
+    base = dict(pad_shifts=(0.0, 0.0125, 0.025), support_z=0.0)
+    lev = SearchConfig(level_deg=15.0, **base)
+    a, b = search_candidates(tilted, hand, lev), search_candidates(low, hand, lev)
+    np.testing.assert_array_equal(a.reason, b.reason)  # levelling undoes the tilt
+    np.testing.assert_allclose(a.width, b.width, equal_nan=True)
+    ps, ks = np.nonzero(a.feasible)
+    on_side = side[ps]
+    assert on_side.any()
+    for p, k in zip(ps[on_side], ks[on_side]):
+        assert abs(a.hand2obj(p, k)[2, 1]) < 1e-9  # a horizontal closing axis
+    # tilted and not levelled, the jaw closes 8° off the horizontal: its lower finger meets the desk more often
+    plain = search_candidates(tilted, hand, SearchConfig(**base))
+    assert plain.feasible[side].sum() < a.feasible[side].sum()

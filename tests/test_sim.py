@@ -6,7 +6,7 @@ import pytest
 from voxgrasp.convex import convex_parts
 from voxgrasp.errors import VoxgraspError
 from voxgrasp.objects import paper_mesh
-from voxgrasp.sim import Judge, TrialConfig, _lowest_point, check_pose
+from voxgrasp.sim import Judge, TrialConfig, check_pose
 
 
 @pytest.fixture(scope="module")
@@ -80,15 +80,6 @@ def test_a_grasp_pose_in_the_table_fails(box_parts):
     r = j.trial(top_grasp(z=0.02), 0.03)
     assert not r.success and r.reason == "table_collision"
     assert j.trial(top_grasp(z=0.031), 0.03).reason != "table_collision"
-    # the lowest corner, analytically: straight down, the pad tips are L/2 below the origin; sideways,
-    # closing vertically, the palm (it spans the whole opening and both fingers) is the lowest part
-    hand = j.hand
-    assert np.isclose(_lowest_point(hand, top_grasp(z=0.05), 0.0), 0.05 - hand.pad_length / 2)
-    T = np.eye(4)
-    T[:3, 0], T[:3, 1] = [1, 0, 0], [0, 0, 1]
-    T[:3, 2] = np.cross(T[:3, 0], T[:3, 1])
-    T[:3, 3] = [0, 0, 0.1]
-    assert np.isclose(_lowest_point(hand, T, 0.03), 0.1 - hand.max_opening / 2 - hand.finger_thickness)
 
 
 def test_same_trial_same_result(box_parts):

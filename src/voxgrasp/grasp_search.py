@@ -67,7 +67,7 @@ from .errors import VoxgraspError
 from .hand import HandConfig
 from .voxel_model import VoxelModel
 
-__all__ = ["SearchConfig", "Candidates", "REASONS", "search_candidates", "closing_basis"]
+__all__ = ["SearchConfig", "Candidates", "REASONS", "search_candidates", "closing_basis", "level_normals"]
 
 #: Rejection reasons, by code.  0 is feasible.
 REASONS: dict[int, str] = {
@@ -127,6 +127,15 @@ class SearchConfig:
         Closing axes are grouped in direction bins of about this size, degrees;
         the voxels of a group share one closing axis (their mean normal), so the
         columns are built once per group (0: one group per voxel, exact normals).
+    level_deg : float
+        Surface normals within this angle of the horizontal are levelled (their vertical component
+        dropped) before the search, degrees (default 0: off, the paper's normals).  A voxel at the
+        edge of a low object's side also holds points of its top face, and the shape error tilts
+        normals by several degrees: closing along such a normal tilts the jaw, so its lower finger
+        meets the desk, and ξ = 0 no longer comes straight down.  Levelled, side walls are closed
+        on horizontally.  Contact normals are compared with the pads' in the levelled form too;
+        the grasp's reported contact-normal deviation (:mod:`voxgrasp.contact_area`) uses the
+        model's own normals.
     positions : {"centres", "means"}
         Where a surface voxel lies for the search: ``"centres"`` (default), the voxel centre, as in
         the paper; ``"means"``, the mean of its oriented points (``VoxelModel.surface_points``), so
@@ -146,6 +155,7 @@ class SearchConfig:
     axis_bin_deg: float = 2.0
     pad_shifts: tuple = (0.0,)
     positions: str = "centres"
+    level_deg: float = 0.0
 
     def __post_init__(self) -> None:
         if self.positions not in ("centres", "means"):
@@ -158,6 +168,8 @@ class SearchConfig:
             raise VoxgraspError(f"rotation step must divide 360 degrees, got {self.rotation_step_deg}")
         if not 0 < self.normal_tolerance_deg < 90:
             raise VoxgraspError("normal tolerance must be between 0 and 90 degrees")
+        if not 0 <= self.level_deg < 90:  # also refuses NaN
+            raise VoxgraspError(f"level_deg must be an angle in [0, 90) degrees, got {self.level_deg!r}")
         if not self.min_clearance >= 0:
             raise VoxgraspError("min_clearance must be non-negative, in voxel edges")
         if self.contact_depth <= 0 or self.min_contact_area < 0:
@@ -715,6 +727,31 @@ def _search_kernel(
         # H - 1 to H + 2 r_cells + 1 hold them all)
         _clear_square(col, map_side, H - 1, 2 * r_cells + 3)
 
+def level_normals(normals: np.ndarray, max_deg: float) -> np.ndarray:
+    """Drop the vertical component of the normals within ``max_deg`` of the horizontal plane.
+
+    Parameters
+    ----------
+    normals : ndarray, shape (M, 3)
+        Averaged surface normals (not necessarily unit: their length is kept).
+    max_deg : float
+        Degrees; 0 returns the normals unchanged.
+
+    Returns
+    -------
+    ndarray, shape (M, 3)
+    """
+    n = np.array(normals, dtype=np.float64)
+    if max_deg <= 0:
+        return n
+    h = np.hypot(n[:, 0], n[:, 1])
+    sel = (h > 0) & (np.abs(n[:, 2]) <= np.tan(np.deg2rad(max_deg)) * h)
+    length = np.linalg.norm(n[sel], axis=1)
+    n[sel, :2] *= (length / h[sel])[:, None]
+    n[sel, 2] = 0.0
+    return n
+
+
 def group_axes(normals: np.ndarray, bin_deg: float) -> tuple[np.ndarray, np.ndarray]:
     """Group surface voxels whose normals fall in the same direction bin.
 
@@ -771,7 +808,7 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
     v = model.voxel_size
     K = config.n_rotations
     centres = np.ascontiguousarray(model.surface_points if config.positions == "means" else model.surface_centres, dtype=np.float64)
-    normals = np.ascontiguousarray(model.surface_normals, dtype=np.float64)
+    normals = np.ascontiguousarray(level_normals(model.surface_normals, config.level_deg), dtype=np.float64)
     M = len(centres)
     ok_normal = np.linalg.norm(normals, axis=1) > 0.5
     safe = np.where(ok_normal[:, None], normals, np.array([0.0, 0.0, 1.0]))

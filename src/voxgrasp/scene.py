@@ -22,7 +22,7 @@ import numpy as np
 
 from .depth import DepthConfig, View, fuse_views
 from .errors import VoxgraspError
-from .hand import HandConfig
+from .hand import HandConfig, hand_boxes, hand_lowest_point
 from .partial_view import Completion, CompletionConfig, partial_view_model
 from .planner import PlanConfig, PlanResult, plan
 from .segmentation import SegmentConfig, Segmentation, segment
@@ -127,30 +127,3 @@ def plan_scene(views: list[View], config: PlanConfig = PlanConfig(), scene: Scen
     return ScenePlan(seg, result, completion)
 
 
-def hand_boxes(hand2obj: np.ndarray, width: float, hand: HandConfig = HandConfig(), *, clearance: float | None = None) -> np.ndarray:
-    """Corners of the hand's boxes along its motion, shape (72, 3), in the frame of ``hand2obj``.
-
-    Fingers 1 and 2 (outside the pads at ``±width/2``), the palm, at three poses: the
-    pre-grasp pose (``approach_distance`` back along the approach axis, each finger
-    opened by ``approach_clearance``), the grasp pose with the fingers still so opened (the hand moves
-    in open), and the grasp pose closed to ``width``.  The straight motions between
-    them sweep nothing lower than these corners.  ``clearance``: the grasp's own
-    (:attr:`voxgrasp.planner.Grasp.clearance`), default the hand's ``approach_clearance``.
-    """
-    L, W, T = hand.pad_length, hand.pad_width, hand.finger_thickness
-    c = hand.approach_clearance if clearance is None else float(clearance)
-    boxes = []
-    for back, extra in ((0.0, 0.0), (0.0, c), (hand.approach_distance, c)):
-        w2 = width / 2 + extra
-        boxes.append(([-L / 2 - back, L / 2 - back], [-w2 - T, -w2], [-W / 2, W / 2]))
-        boxes.append(([-L / 2 - back, L / 2 - back], [w2, w2 + T], [-W / 2, W / 2]))
-        ph = hand.max_opening / 2 + T
-        boxes.append(([-L / 2 - hand.palm_depth - back, -L / 2 - back], [-ph, ph], [-hand.palm_width / 2, hand.palm_width / 2]))
-    corners = np.array([[x, y, z] for bx, by, bz in boxes for x in bx for y in by for z in bz])
-    T4 = np.asarray(hand2obj, float)
-    return corners @ T4[:3, :3].T + T4[:3, 3]
-
-
-def hand_lowest_point(hand2obj: np.ndarray, width: float, hand: HandConfig = HandConfig(), *, clearance: float | None = None) -> float:
-    """Lowest z of the hand (fingers, palm; pre-grasp pose, grasp pose open and closed) in the frame of ``hand2obj``, metres."""
-    return float(hand_boxes(hand2obj, width, hand, clearance=clearance)[:, 2].min())

@@ -52,7 +52,7 @@ import numpy as np
 
 from .convex import ConvexParts
 from .errors import VoxgraspError
-from .hand import HandConfig
+from .hand import HandConfig, hand_lowest_point
 
 __all__ = ["TrialConfig", "TrialResult", "Judge", "build_model_xml", "check_pose"]
 
@@ -167,18 +167,6 @@ def check_pose(hand2obj: np.ndarray) -> np.ndarray:
 
 def _fmt(a) -> str:
     return " ".join(f"{x:.9g}" for x in np.ravel(a))
-
-
-def _lowest_point(hand: HandConfig, hand2obj: np.ndarray, q: float) -> float:
-    """Height of the lowest corner of the palm and pads (boxes of :func:`build_model_xml`) at ``hand2obj``,
-    each finger slid ``q`` in from fully open, m (the table top is z = 0)."""
-    L, W, T = hand.pad_length, hand.pad_width, hand.finger_thickness
-    y = hand.max_opening / 2 - q + T / 2  # pad centres
-    centres = np.array([[-L / 2 - hand.palm_depth / 2, 0, 0], [0, -y, 0], [0, y, 0]])
-    halves = np.array([[hand.palm_depth / 2, hand.max_opening / 2 + T, hand.palm_width / 2], [L / 2, T / 2, W / 2], [L / 2, T / 2, W / 2]])
-    R, o = hand2obj[:3, :3], hand2obj[:3, 3]
-    # the lowest corner of a box: its centre's height less the half-extents projected on z
-    return float(np.min(centres @ R[2] + o[2] - halves @ np.abs(R[2])))
 
 
 def build_model_xml(parts: ConvexParts, hand: HandConfig, config: TrialConfig) -> str:
@@ -333,8 +321,8 @@ class Judge:
             pair = {g1, g2}
             if pair & self._hand_geoms and (pair & self._object_geoms or self._table in pair) and dist < -5e-4:
                 return TrialResult(False, "start_collision", 0.0, time.perf_counter() - t0)
-        # the pads only move towards each other as they close: the open hand is the lowest
-        if _lowest_point(hand, T, q_open) < -5e-4:
+        w = hand.max_opening if width is None else min(width, hand.max_opening)
+        if hand_lowest_point(T, w, hand, clearance=(opening - w) / 2) < -5e-4:
             return TrialResult(False, "table_collision", 0.0, time.perf_counter() - t0)
         z0 = float(d.xipos[self._obj_body, 2])  # the centre of mass (see the module docstring)
         dt = cfg.timestep
