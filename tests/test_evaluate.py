@@ -163,3 +163,13 @@ def test_the_topdown_baseline_keeps_the_hand_out_of_the_table_and_reaches_the_ob
     assert hand_lowest_point(T, hand.max_opening, hand, clearance=0.0) >= tips - 1e-12 and tips > 0  # the pad tips are the lowest, above the table
     assert tips < pts[:, 2].max()  # and the pads reach the object
     assert np.isclose(tips, min(0.005, pts[:, 2].max() / 2)) or T[2, 3] == pytest.approx(pts[:, 2].mean())
+
+
+def test_the_report_records_the_search_settings_that_change_the_ranking(smoke_report):
+    s = smoke_report["summary"]
+    assert (s["level_deg"], s["antipodal_top"], s["normal_tolerance_deg"]) == (0.0, 0, 30.0)
+    md = report_markdown(smoke_report)
+    assert "contact normals within 30°" in md and "levelled" not in md and "antipodal" not in md
+    levelled = {**smoke_report, "summary": {**s, "level_deg": 15.0, "antipodal_top": 2}}
+    md = report_markdown(levelled)
+    assert "normals within 15° of the horizontal levelled" in md and "the more antipodal of the 2 best first" in md

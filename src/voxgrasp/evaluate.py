@@ -193,6 +193,8 @@ def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(),
                "pad_shifts_m": list(config.plan.search.pad_shifts), "support": config.support, "objective": config.plan.objective.form,
                "s0_mode": config.plan.objective.s0_mode, "f1_at_cap": config.plan.objective.f1_at_cap,
                "w5": config.plan.objective.w5, "axis_scale_m": config.plan.objective.axis_scale,
+               "antipodal_top": config.plan.objective.antipodal_top,
+               "normal_tolerance_deg": config.plan.search.normal_tolerance_deg, "level_deg": config.plan.search.level_deg,
                "resting_pose": sorted({getattr(o, "pose", "lowest") for o in objects}),
                "wall_s": round(time.perf_counter() - t0, 2)}
     for m in methods:
@@ -295,7 +297,15 @@ def _support_note(s: dict) -> str:
 
 
 def _f5_note(s: dict) -> str:
-    return f", F5 weight {s['w5']:g} at L = {1000 * s['axis_scale_m']:g} mm" if s.get("w5") else ""
+    """F5 and the search settings that change the ranking, in the report's header (absent in older reports)."""
+    note = f", F5 weight {s['w5']:g} at L = {1000 * s['axis_scale_m']:g} mm" if s.get("w5") else ""
+    if s.get("antipodal_top"):
+        note += f", the more antipodal of the {s['antipodal_top']} best first"
+    if "normal_tolerance_deg" in s:
+        note += f", contact normals within {s['normal_tolerance_deg']:g}°"
+    if s.get("level_deg"):
+        note += f", normals within {s['level_deg']:g}° of the horizontal levelled"
+    return note
 
 
 def report_markdown(report: dict) -> str:
