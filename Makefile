@@ -12,10 +12,10 @@ BROWSER   := $(VENV)/.browser
 
 venv: $(STAMP)
 
-$(STAMP): pyproject.toml $(VIEWER_JS)
+$(STAMP): pyproject.toml constraints.txt $(VIEWER_JS)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[all]'
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[all]'
 	touch $(STAMP)
 
 viewer: $(VIEWER_JS)
