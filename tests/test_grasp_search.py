@@ -197,6 +197,9 @@ def test_bad_search_config():
         SearchConfig(normal_tolerance_deg=95)
     with pytest.raises(VoxgraspError, match="min_clearance"):
         SearchConfig(min_clearance=float("nan"))
+    for bad in (90.0, -1.0, float("nan")):
+        with pytest.raises(VoxgraspError, match="level_deg"):
+            SearchConfig(level_deg=bad)
 
 
 def test_pad_shifts_let_the_hand_hold_a_low_object_from_above():
@@ -273,10 +276,6 @@ def test_level_normals_drops_the_vertical_component_of_near_horizontal_normals_o
     np.testing.assert_array_equal(out[1:], n[1:])  # beyond the angle, vertical, or empty: unchanged
     np.testing.assert_array_equal(level_normals(n, 0.0), n)
     np.testing.assert_allclose(level_normals(n, 25.0)[1], [1, 0, 0])
-    with pytest.raises(VoxgraspError, match="level_deg"):
-        SearchConfig(level_deg=90.0)
-    with pytest.raises(VoxgraspError, match="level_deg"):
-        SearchConfig(level_deg=float("nan"))
 
 
 def test_levelled_side_walls_are_closed_on_horizontally_whatever_their_tilt():
