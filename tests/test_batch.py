@@ -3,6 +3,7 @@
 import hashlib
 import json
 import os
+import secrets
 import shutil
 import signal
 import socket
@@ -168,9 +169,19 @@ def _free_port() -> int:
 
 @pytest.fixture(scope="module")
 def ray_head():
-    """A Ray head (2 CPUs) on loopback for this module; stopped by its own pid (SIGTERM drains it)."""
+    """A Ray head (2 CPUs) on loopback for this module; stopped by its own pid (SIGTERM drains it).
+
+    Ray (since 2.61) starts a cluster with token authentication unless told otherwise: the head and every client
+    of this module (this process, the CLI's subprocesses) share a fresh token through ``RAY_AUTH_TOKEN_PATH``, as
+    a user joining a cluster does (README, *Batch runs*).
+    """
     port = _free_port()
     temp = tempfile.mkdtemp(prefix="vgray")  # short: Ray's unix sockets live under it
+    token = Path(temp) / "auth_token"
+    token.write_text(secrets.token_hex(32))
+    token.chmod(0o600)
+    saved = os.environ.get("RAY_AUTH_TOKEN_PATH")
+    os.environ["RAY_AUTH_TOKEN_PATH"] = str(token)
     env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0")
     head = subprocess.Popen([str(BIN / "ray"), "start", "--head", "--block", f"--port={port}", "--num-cpus=2",
                              "--include-dashboard=false", f"--dashboard-port={_free_port()}", "--node-ip-address=127.0.0.1", f"--temp-dir={temp}", "--disable-usage-stats"],
@@ -200,6 +211,10 @@ def ray_head():
             os.killpg(head.pid, signal.SIGKILL)  # the group started above, nothing else
             head.wait(timeout=10)
         shutil.rmtree(temp, ignore_errors=True)
+        if saved is None:
+            os.environ.pop("RAY_AUTH_TOKEN_PATH", None)
+        else:
+            os.environ["RAY_AUTH_TOKEN_PATH"] = saved
 
 
 def test_ray_over_address_equals_local(ray_head, tmp_path):
