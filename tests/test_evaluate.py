@@ -173,3 +173,9 @@ def test_the_report_records_the_search_settings_that_change_the_ranking(smoke_re
     levelled = {**smoke_report, "summary": {**s, "level_deg": 15.0, "antipodal_top": 2}}
     md = report_markdown(levelled)
     assert "normals within 15° of the horizontal levelled" in md and "the more antipodal of the 2 best first" in md
+
+
+def test_the_report_records_the_package_versions_it_ran_with(smoke_report):
+    env = smoke_report["summary"]["environment"]
+    assert env["numpy"] == np.__version__ and env["trimesh"] == trimesh.__version__ and env["python"]
+    assert f"numpy {np.__version__}" in report_markdown(smoke_report).split("| method |")[0]
