@@ -180,8 +180,8 @@ def ray_head():
     token = Path(temp) / "auth_token"
     token.write_text(secrets.token_hex(32))
     token.chmod(0o600)
-    saved = os.environ.get("RAY_AUTH_TOKEN_PATH")
-    os.environ["RAY_AUTH_TOKEN_PATH"] = str(token)
+    env_patch = pytest.MonkeyPatch()  # module-scoped: undone when the head stops
+    env_patch.setenv("RAY_AUTH_TOKEN_PATH", str(token))
     env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0")
     head = subprocess.Popen([str(BIN / "ray"), "start", "--head", "--block", f"--port={port}", "--num-cpus=2",
                              "--include-dashboard=false", f"--dashboard-port={_free_port()}", "--node-ip-address=127.0.0.1", f"--temp-dir={temp}", "--disable-usage-stats"],
@@ -211,10 +211,7 @@ def ray_head():
             os.killpg(head.pid, signal.SIGKILL)  # the group started above, nothing else
             head.wait(timeout=10)
         shutil.rmtree(temp, ignore_errors=True)
-        if saved is None:
-            os.environ.pop("RAY_AUTH_TOKEN_PATH", None)
-        else:
-            os.environ["RAY_AUTH_TOKEN_PATH"] = saved
+        env_patch.undo()
 
 
 def test_ray_over_address_equals_local(ray_head, tmp_path):
