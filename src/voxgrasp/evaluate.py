@@ -324,7 +324,7 @@ def _support_note(s: dict) -> str:
     return {"table": ", support plane: the table (z = 0)", "cloud": ", support plane: the cloud's lowest voxel"}.get(s.get("support"), "")
 
 
-def _f5_note(s: dict) -> str:
+def _ranking_note(s: dict) -> str:
     """F5 and the search settings that change the ranking, in the report's header (absent in older reports)."""
     note = f", F5 weight {s['w5']:g} at L = {1000 * s['axis_scale_m']:g} mm" if s.get("w5") else ""
     if s.get("antipodal_top"):
@@ -345,7 +345,7 @@ def report_markdown(report: dict) -> str:
     if len(seeds) > 1:
         return _seeds_markdown(report, methods, seeds)
     lines = [f"# Evaluation — noise: {s['noise']}, top-K = {k}, seed {s['seed']}, {s['objects']} objects, pad shifts {s.get('pad_shifts_m', [0.0])} m, "
-             f"objective {s.get('objective', 'sum')} (S0: {s.get('s0_mode', 'pad')}, F1 at the cap: {s.get('f1_at_cap', 'jump')}{_f5_note(s)}), resting pose {', '.join(s.get('resting_pose', ['lowest']))}{_support_note(s)}", "",
+             f"objective {s.get('objective', 'sum')} (S0: {s.get('s0_mode', 'pad')}, F1 at the cap: {s.get('f1_at_cap', 'jump')}{_ranking_note(s)}), resting pose {', '.join(s.get('resting_pose', ['lowest']))}{_support_note(s)}", "",
              *_env_note(s), "| method | top-1 success | top-K mean success |", "|---|---:|---:|"]
     for m in methods:
         lines.append(f"| {m} | {100 * s[m]['top1_success']:.1f} % | {100 * s[m]['topk_mean']:.1f} % |")
@@ -371,7 +371,7 @@ def _seeds_markdown(report: dict, methods: list, seeds: list) -> str:
     s = report["summary"]
     n = len(seeds)
     lines = [f"# Evaluation — noise: {s['noise']}, top-K = {s['top_k']}, seeds {', '.join(map(str, seeds))}, {s['objects']} objects, "
-             f"pad shifts {s.get('pad_shifts_m', [0.0])} m, objective {s.get('objective', 'sum')} (S0: {s.get('s0_mode', 'pad')}, F1 at the cap: {s.get('f1_at_cap', 'jump')}{_f5_note(s)}), "
+             f"pad shifts {s.get('pad_shifts_m', [0.0])} m, objective {s.get('objective', 'sum')} (S0: {s.get('s0_mode', 'pad')}, F1 at the cap: {s.get('f1_at_cap', 'jump')}{_ranking_note(s)}), "
              f"resting pose {', '.join(s.get('resting_pose', ['lowest']))}{_support_note(s)}", "",
              *_env_note(s),
              f"Mean over {n} seeds (each seed: another observed cloud and shape error, another random draw), lowest–highest seed in brackets.", "",
