@@ -167,12 +167,13 @@ def test_the_topdown_baseline_keeps_the_hand_out_of_the_table_and_reaches_the_ob
 
 def test_the_report_records_the_search_settings_that_change_the_ranking(smoke_report):
     s = smoke_report["summary"]
-    assert (s["level_deg"], s["antipodal_top"], s["normal_tolerance_deg"]) == (0.0, 0, 30.0)
+    assert (s["level_deg"], s["antipodal_top"], s["normal_tolerance_deg"], s["model_trial_top"]) == (0.0, 0, 30.0, 0)
     md = report_markdown(smoke_report)
-    assert "contact normals within 30°" in md and "levelled" not in md and "antipodal" not in md
-    levelled = {**smoke_report, "summary": {**s, "level_deg": 15.0, "antipodal_top": 2}}
+    assert "contact normals within 30°" in md and "levelled" not in md and "antipodal" not in md and "voxel model" not in md
+    levelled = {**smoke_report, "summary": {**s, "level_deg": 15.0, "antipodal_top": 2, "model_trial_top": 5}}
     md = report_markdown(levelled)
     assert "normals within 15° of the horizontal levelled" in md and "the more antipodal of the 2 best first" in md
+    assert "of the 5 best those that hold in simulation on the voxel model first" in md
 
 
 def test_the_report_records_the_package_versions_it_ran_with(smoke_report):

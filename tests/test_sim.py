@@ -106,10 +106,10 @@ def test_decomposition_is_cached(tmp_path):
 
 
 def test_decomposition_follows_the_surface_where_the_hull_does_not(tmp_path):
-    from voxgrasp.convex import ConvexParts, _hull, surface_deviation
+    from voxgrasp.convex import ConvexParts, convex_hull, surface_deviation
 
     v, f = paper_mesh("cylinders")  # two cylinders side by side: the hull bridges the gap between them
-    hull = ConvexParts(*map(lambda a: (a,), _hull(v)), "hull")
+    hull = ConvexParts(*map(lambda a: (a,), convex_hull(v)), "hull")
     assert surface_deviation(hull, v, f)["max_m"] > 0.005
     dev = surface_deviation(convex_parts(v, f, cache=tmp_path), v, f)
     assert dev["p95_m"] <= 0.001 and dev["max_m"] <= 0.002

@@ -183,15 +183,16 @@ def robot_options(s) -> None:
 
 def _grasp_table(result, n: int) -> str:
     f5 = any("F5" in g.terms for g in result.grasps[:n])
+    sim = any(g.model_trial is not None for g in result.grasps[:n])
     head = f"{'rank':>4} {'F':>8} {'F1':>7} {'F2':>7}" + (f" {'F5':>7}" if f5 else "") + \
-        f" {'S1 mm2':>7} {'S2 mm2':>7} {'width mm':>8}  {'centre (x y z) mm':<22} approach"
+        f" {'S1 mm2':>7} {'S2 mm2':>7} {'width mm':>8}  {'centre (x y z) mm':<22} {'approach':<17}" + (" on the model" if sim else "")
     lines = [head]
     for g in result.grasps[:n]:
         c = " ".join(f"{x * 1000:6.1f}" for x in g.hand2obj[:3, 3])
         a = " ".join(f"{x:+.2f}" for x in g.approach)
         lines.append(
             f"{g.rank:>4} {g.F:8.3f} {g.terms['F1']:7.3f} {g.terms['F2']:7.3f}" + (f" {g.terms['F5']:7.3f}" if f5 else "") +
-            f" {g.s1 * 1e6:7.0f} {g.s2 * 1e6:7.0f} {g.width * 1000:8.1f}  {c:<22} {a}"
+            f" {g.s1 * 1e6:7.0f} {g.s2 * 1e6:7.0f} {g.width * 1000:8.1f}  {c:<22} {a:<17}" + (f" {g.model_trial or '-'}" if sim else "")
         )
     return "\n".join(lines)
 

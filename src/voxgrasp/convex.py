@@ -24,7 +24,7 @@ from .errors import VoxgraspError
 
 log = logging.getLogger("voxgrasp")
 
-__all__ = ["ConvexParts", "convex_parts", "cache_dir", "surface_deviation"]
+__all__ = ["ConvexParts", "convex_parts", "convex_hull", "cache_dir", "surface_deviation"]
 
 COACD_SETTINGS = {"threshold": 0.04, "max_convex_hull": 32, "resolution": 1000, "mcts_iterations": 40, "mcts_max_depth": 2, "preprocess_resolution": 40}
 
@@ -69,7 +69,10 @@ def cache_dir() -> Path:
     return Path(os.environ.get("VOXGRASP_CACHE", Path.home() / ".cache" / "voxgrasp")) / "convex"
 
 
-def _hull(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def convex_hull(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Convex hull of points (N, 3), metres: its vertices (V, 3) and outward-oriented triangles (F, 3) of int.
+
+    Raises scipy's ``QhullError`` for degenerate input (fewer than four points not in one plane)."""
     from scipy.spatial import ConvexHull
 
     h = ConvexHull(vertices)
@@ -120,7 +123,7 @@ def convex_parts(vertices: np.ndarray, faces: np.ndarray, *, cache: Path | None 
         raise VoxgraspError("the mesh has no faces or has non-finite vertices")
     mesh = trimesh.Trimesh(vertices, faces, process=True)
     try:
-        hv, hf = _hull(mesh.vertices)
+        hv, hf = convex_hull(mesh.vertices)
     except Exception:
         raise VoxgraspError("the mesh encloses no volume (flat or degenerate): nothing to grasp") from None
     hull_volume = trimesh.Trimesh(hv, hf, process=False).volume

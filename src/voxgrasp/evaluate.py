@@ -193,7 +193,7 @@ def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(),
                "pad_shifts_m": list(config.plan.search.pad_shifts), "support": config.support, "objective": config.plan.objective.form,
                "s0_mode": config.plan.objective.s0_mode, "f1_at_cap": config.plan.objective.f1_at_cap,
                "w5": config.plan.objective.w5, "axis_scale_m": config.plan.objective.axis_scale,
-               "antipodal_top": config.plan.objective.antipodal_top,
+               "antipodal_top": config.plan.objective.antipodal_top, "model_trial_top": config.plan.model_trial.top,
                "normal_tolerance_deg": config.plan.search.normal_tolerance_deg, "level_deg": config.plan.search.level_deg,
                "resting_pose": sorted({getattr(o, "pose", "lowest") for o in objects}),
                "environment": environment(),
@@ -333,6 +333,8 @@ def _ranking_note(s: dict) -> str:
         note += f", contact normals within {s['normal_tolerance_deg']:g}°"
     if s.get("level_deg"):
         note += f", normals within {s['level_deg']:g}° of the horizontal levelled"
+    if s.get("model_trial_top"):
+        note += f", of the {s['model_trial_top']} best those that hold in simulation on the voxel model first"
     return note
 
 

@@ -18,6 +18,7 @@ from .contact_area import combine_contacts, contact_normal_deviation, f1_contact
 from .gravity_balance import centre_of_mass, f2_gravity_balance, f5_axis_distance, solid_columns
 from .grasp_search import REASON_KEYS, REASONS, Candidates, SearchConfig, search_candidates
 from .hand import HandConfig
+from .model_trial import ModelTrialConfig, hold_first, model_trials
 from .objective import ObjectiveConfig, objective
 from .oriented_points import OrientedPoints
 from .robot_search import RobotPlacement, RobotSearchConfig, search_robot
@@ -36,6 +37,9 @@ class PlanConfig:
     hand : HandConfig
     search : SearchConfig
     objective : ObjectiveConfig
+    robot : RobotSearchConfig
+    model_trial : ModelTrialConfig
+        Optional re-ranking of the best grasps by simulation on the voxel model (off by default).
     """
 
     voxel: VoxelConfig = field(default_factory=VoxelConfig)
@@ -43,6 +47,7 @@ class PlanConfig:
     search: SearchConfig = field(default_factory=SearchConfig)
     objective: ObjectiveConfig = field(default_factory=ObjectiveConfig)
     robot: RobotSearchConfig = field(default_factory=RobotSearchConfig)
+    model_trial: ModelTrialConfig = field(default_factory=ModelTrialConfig)
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,6 +83,10 @@ class Grasp:
     normal_deviation : float or None
         The larger of the two pads' contact-normal deviations from the closing axis, radians
         (:func:`voxgrasp.contact_area.contact_normal_deviation`; 0: faces parallel to the pads).
+    model_trial : str or None
+        The grasp's verdict in simulation on the planner's own voxel model (a key of
+        :data:`voxgrasp.sim.FAIL_REASONS`, ``"success"`` if it held; :mod:`voxgrasp.model_trial`);
+        ``None``: not simulated.
     """
 
     rank: int
@@ -94,6 +103,7 @@ class Grasp:
     placement: RobotPlacement | None = None
     clearance: float | None = None
     normal_deviation: float | None = None
+    model_trial: str | None = None
 
     @property
     def approach(self) -> np.ndarray:
@@ -124,6 +134,7 @@ class Grasp:
             "xi_rad": round(self.xi, 9),
             **({"approach_clearance_m": round(self.clearance, 9)} if self.clearance is not None else {}),
             **({"contact_normal_deviation_rad": round(self.normal_deviation, 9)} if self.normal_deviation is not None else {}),
+            **({"model_trial": self.model_trial} if self.model_trial is not None else {}),
             **({"robot": self.placement.to_dict()} if self.placement is not None else {}),
         }
 
@@ -391,6 +402,12 @@ def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(),
         ]
         robot_stats = stats
         timings["robot"] = time.perf_counter() - t3
+    if config.model_trial.top and grasps:
+        # the best grasps simulated on the planner's own model; those that hold there first
+        t4 = time.perf_counter()
+        head = grasps[: config.model_trial.top]
+        grasps = hold_first(grasps, model_trials(model, head, config.hand, config.model_trial, support_z=float(cand.support_z)))
+        timings["model_trial"] = time.perf_counter() - t4
     timings["total"] = time.perf_counter() - t0
     counts = {}
     n = np.bincount(reason.ravel().view(np.uint8), minlength=len(REASON_KEYS))
