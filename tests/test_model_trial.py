@@ -33,22 +33,30 @@ def top_grasp(y=0.0, z=0.035):
     return SimpleNamespace(hand2obj=T, width=0.030, clearance=None)
 
 
-def _volume(parts):
-    import trimesh
+def _union_volume(parts, lo, hi, n=20_000):
+    """Monte Carlo volume of the union of the parts inside the box [lo, hi]."""
+    from scipy.spatial import Delaunay
 
-    return sum(trimesh.Trimesh(v, f, process=False).volume for v, f in zip(parts.vertices, parts.faces))
+    x = np.random.default_rng(1).uniform(lo, hi, size=(n, 3))
+    inside = np.zeros(n, bool)
+    for v in parts.vertices:
+        inside |= Delaunay(v).find_simplex(x) >= 0
+    return inside.mean() * np.prod(np.subtract(hi, lo))
 
 
 def test_parts_fill_the_box_and_stay_inside_it(box_model):
     parts = model_parts(box_model, support_z=0.0)
-    assert parts.source == "model" and 1 < len(parts) <= 32
+    assert parts.source == "model" and 1 < len(parts) <= 64
     allv = np.vstack(parts.vertices)
     half = np.array(SIZE) / 2
     v = box_model.voxel_size
     assert (np.abs(allv[:, :2]) <= half[:2] + v).all()
     assert allv[:, 2].min() >= 0.0 and allv[:, 2].max() <= SIZE[2] + v
-    # the hulls of compact clusters leave gaps between them, but cover most of the box
-    assert 0.8 * np.prod(SIZE) < _volume(parts) < 1.1 * np.prod(SIZE)
+    # the parts overlap (no grooves between them) and fill the box to within its surface voxels
+    # (the surface points lie on the sampled faces, the parts' hulls reach them)
+    lo, hi = -half - v, half + v
+    lo[2], hi[2] = -v, SIZE[2] + v
+    assert 0.9 * np.prod(SIZE) < _union_volume(parts, lo, hi) < 1.05 * np.prod(SIZE)
 
 
 def test_parts_are_deterministic_and_raised_onto_the_support(box_model):
