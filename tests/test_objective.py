@@ -71,3 +71,4 @@ def test_the_shipped_example_configuration_loads():
     assert cfg.objective.form == "log" and cfg.objective.s0_mode == "achievable" and cfg.objective.f1_at_cap == "continuous"
     assert cfg.objective.w5 == 3.0 and cfg.objective.axis_scale == 0.04
     assert cfg.search.pad_shifts == (0.0, 0.01375, 0.0275) and cfg.search.normal_tolerance_deg == 35.0
+    assert cfg.model_trial.top == 5
