@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
 from conftest import dense_box
 from voxgrasp.errors import VoxgraspError
@@ -26,17 +26,20 @@ def test_cube_on_voxel_centres_has_exact_counts(rng):
     side=st.floats(0.02, 0.06),
     offset=st.tuples(*[st.floats(-0.01, 0.01)] * 3),
 )
+@example(side=0.025, offset=(0.0, 0.0, 0.01))  # faces on cell boundaries (found by Hypothesis)
 def test_cube_anywhere_within_one_voxel_layer(side, offset):
     rng = np.random.default_rng(0)
     cube = dense_box((side, side, side), 150_000, rng, centre=offset)
     m = build_voxel_model(cube, VoxelConfig(voxel_size=V))
     n = side / V
-    # per axis the solid spans floor(n) .. ceil(n) + 1 voxels; it is one full block
+    # per axis the solid spans floor(n) .. floor(n) + 2 voxels (a closed interval n voxels long covers at most
+    # floor(n) + 2 cells: ceil(n) + 1, or n + 2 when n is whole and both faces lie on cell boundaries, where
+    # rounding puts a face's points on both sides, e.g. side 25 mm with its faces at -2.5 and 22.5 mm); one block
     span = np.ptp(np.argwhere(m.solid), axis=0) + 1
-    assert ((span >= np.floor(n)) & (span <= np.ceil(n) + 1)).all()
-    assert np.floor(n) ** 3 <= m.n_solid <= (np.ceil(n) + 1) ** 3
+    assert ((span >= np.floor(n)) & (span <= np.floor(n) + 2)).all()
+    assert np.floor(n) ** 3 <= m.n_solid <= (np.floor(n) + 2) ** 3
     # the surface is one voxel layer: between the shells of the smallest and largest block above
-    lo, hi = int(np.floor(n)), int(np.ceil(n)) + 1
+    lo, hi = int(np.floor(n)), int(np.floor(n)) + 2
     assert lo**3 - (lo - 2) ** 3 <= m.n_surface <= hi**3 - (hi - 2) ** 3
 
 
