@@ -129,6 +129,23 @@ def bench_judge(repeat: int) -> str:
     return speed + "\n\n" + bench_coulomb(judge)
 
 
+def bench_model_trial(repeat: int, progress: bool = False) -> str:
+    """Table: planning time per paper object without and with the model trial of the five best grasps."""
+    from .model_trial import ModelTrialConfig
+    from .planner import PlanConfig, plan
+
+    on = PlanConfig(model_trial=ModelTrialConfig(top=5))
+    rows = []
+    for name in track(list(OBJECTS), "model trial per object", enabled=progress):
+        cloud = make_object(name, seed=0, shape_error=PAPER_SHAPE_ERROR)
+        t_off = median_time(lambda: plan(cloud, top=5), repeat)
+        r = plan(cloud, on, top=5)
+        t_on = median_time(lambda: plan(cloud, on, top=5), repeat)
+        held = sum(g.model_trial == "success" for g in r.grasps)
+        rows.append([name, f"{r.model.n_solid:,}", f"{t_off * 1e3:.1f}", f"{t_on * 1e3:.1f}", f"{(t_on - t_off) * 1e3:.1f}", f"{held}/{len(r.grasps)}"])
+    return _table(["object (shape error, seed 0)", "solid voxels", "plan ms", "plan ms with the model trial (top 5)", "model trial ms", "held on the model"], rows)
+
+
 def bench_coulomb(judge) -> str:
     """The judge's squeeze threshold for the 0.2 kg box with mu = 0.8 (no shake), by bisection, beside m g / 2 mu."""
     from .sim import Judge, TrialConfig
@@ -206,6 +223,10 @@ def run_bench(*, repeat: int = 7, out: str | os.PathLike | None = None, quick: b
         "## Physics judge speed (issue: Judge; one core, MuJoCo)",
         "",
         bench_judge(repeat),
+        "",
+        "## Model trial: the five best grasps simulated on the planner's voxel model (`[model_trial] top = 5`; one core)",
+        "",
+        bench_model_trial(repeat, progress),
         "",
         "## Robot: full plan with F1–F4 per object (issue: Robot; one core)",
         "",
