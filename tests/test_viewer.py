@@ -38,6 +38,20 @@ def test_page_holds_the_plan(box_page):
     assert '"rank":10' in html and f'"surface":{result.model.n_surface}' in html
 
 
+def test_page_shows_the_model_trial_verdicts(tmp_path):
+    pytest.importorskip("mujoco")
+    from voxgrasp.model_trial import ModelTrialConfig
+    from voxgrasp.planner import PlanConfig
+
+    cloud = make_object("box", seed=0, shape_error=PAPER_SHAPE_ERROR)
+    result = plan(cloud, PlanConfig(model_trial=ModelTrialConfig(top=2)), top=3)
+    write_viewer(result, tmp_path / "view.html", cloud=cloud)
+    html = (tmp_path / "view.html").read_text()
+    verdicts = re.findall(r'"model_trial":(null|"[^"]*")', html)
+    assert verdicts == [f'"{g.model_trial}"' if g.model_trial else "null" for g in result.grasps]
+    assert verdicts[2] == "null" and verdicts[0] != "null" and "on the model" in html
+
+
 def _browser():
     chromium = shutil.which("chromium") or shutil.which("chromium-browser")
     driver = shutil.which("chromedriver")

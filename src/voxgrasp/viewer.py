@@ -70,6 +70,7 @@ def viewer_html(result, *, cloud: OrientedPoints | None = None, title: str = "gr
         grasps.append({
             "rank": g.rank, "F": g.F, "F1": g.terms["F1"], "F2": g.terms["F2"], "width": g.width * mm,
             "S": min(g.s1, g.s2) * 1e6, "hand2obj": np.round(T, 6).ravel().tolist(),
+            "model_trial": g.model_trial,  # null: not simulated (the page shows a dash)
         })
     data = {
         "points": {"xyz": r1(pts), "rgb": r3(rgb)},
