@@ -123,6 +123,13 @@ def test_plan_simulates_its_best_grasps(box_model):
     assert on.to_dict()["grasps"][0]["model_trial"] == verdicts[0]
 
 
+def test_the_first_grasp_does_not_depend_on_how_many_are_asked_for(box_model):
+    cfg = PlanConfig(model_trial=ModelTrialConfig(top=4))
+    one, six = plan(box_model, cfg, top=1), plan(box_model, cfg, top=6)
+    assert len(one.grasps) == 1 and len(six.grasps) == 6
+    assert (one.grasps[0].p1, one.grasps[0].xi, one.grasps[0].model_trial) == (six.grasps[0].p1, six.grasps[0].xi, six.grasps[0].model_trial)
+
+
 def test_config_from_toml_tables():
     cfg = config_from_dict({"model_trial": {"top": 5, "trial": {"mass": 0.5}}})
     assert cfg.model_trial.top == 5 and cfg.model_trial.trial.mass == 0.5 and cfg.model_trial.trial.friction == 0.8

@@ -339,7 +339,10 @@ def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(),
     flat = F.ravel()
     finite = np.flatnonzero(np.isfinite(flat))
     ranked = finite[np.lexsort((finite, flat[finite]))]
-    n_keep = max(int(top), config.robot.prune * config.robot.rounds) if config.robot.enabled else int(top)
+    # with the model trial, at least its N best are ranked (and simulated) whatever `top` asks for, so that the
+    # first grasp does not depend on how many are returned
+    want = max(int(top), config.model_trial.top)
+    n_keep = max(want, config.robot.prune * config.robot.rounds) if config.robot.enabled else want
     order = _distinct(cand, ranked, K, n_keep, model.voxel_size) if distinct else ranked[: max(0, n_keep)]
     ps, ks = np.divmod(order, K)
     poses = cand.hand2obj(ps, ks)
@@ -379,7 +382,7 @@ def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(),
         robot = None
         for start in range(0, max(1, len(grasps)), config.robot.prune):
             batch = grasps[start : start + config.robot.prune]
-            rs = search_robot(batch, config.robot, config.objective.weights(), top=int(top), robot=robot)
+            rs = search_robot(batch, config.robot, config.objective.weights(), top=want, robot=robot)
             robot = rs.robot
             found_all += [(start + i, F_i, pl) for i, F_i, pl in zip(rs.order, rs.F, rs.placements)]
             if stats is None:
@@ -390,10 +393,10 @@ def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(),
                     stats[k] += rs.stats[k]
                 stats["rounds"] += 1
                 stats["closest_failure"] = stats["closest_failure"] or rs.stats["closest_failure"]
-            if len(found_all) >= int(top):
+            if len(found_all) >= want:
                 break
         found_all.sort(key=lambda t: (t[1], t[0]))
-        found_all = found_all[: int(top)]
+        found_all = found_all[:want]
         stats["timings_s"]["total"] = round(time.perf_counter() - t3, 6)
         grasps = [
             dataclasses.replace(grasps[i], rank=rank, F=float(F_i), placement=pl, hand2obj=pl.hand2obj,
@@ -408,6 +411,7 @@ def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(),
         head = grasps[: config.model_trial.top]
         grasps = hold_first(grasps, model_trials(model, head, config.hand, config.model_trial, support_z=float(cand.support_z)))
         timings["model_trial"] = time.perf_counter() - t4
+    grasps = grasps[: max(0, int(top))]
     timings["total"] = time.perf_counter() - t0
     counts = {}
     n = np.bincount(reason.ravel().view(np.uint8), minlength=len(REASON_KEYS))
