@@ -93,7 +93,7 @@ def model_parts(model: VoxelModel, *, support_z: float, voxels_per_part: int = 5
     Raises
     ------
     VoxgraspError
-        The model has no solid voxels.
+        The model has no solid voxels, or none of its clusters encloses a volume.
     """
     from scipy import ndimage
     from scipy.cluster.vq import kmeans2
