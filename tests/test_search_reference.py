@@ -11,6 +11,7 @@ from voxgrasp.core.hand import HAND_PRESETS, HandConfig
 from voxgrasp.core.oriented_points import OrientedPoints
 from voxgrasp.core.search import REASON_KEYS, SearchConfig, search_candidates
 from voxgrasp.core.search.reference import MAX_SURFACE_VOXELS, reference_search
+from voxgrasp.core.search.surface_gap import surface_gaps
 from voxgrasp.core.voxel_model import VoxelConfig, build_voxel_model
 from voxgrasp.perception.objects import box, make_object, sphere
 from voxgrasp.perception.shape_error import PAPER_SHAPE_ERROR, apply_shape_error
@@ -47,7 +48,13 @@ def assert_same(model, hand=HandConfig(), config=SearchConfig()):
     np.testing.assert_allclose(k.width[ok], r.width[ok], rtol=0, atol=1e-9)
     np.testing.assert_allclose(k.clearance[ok], r.clearance[ok], rtol=0, atol=1e-9)
     np.testing.assert_allclose(k.desk_gap[ok], r.desk_gap[ok], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(k.surface_gap[ok], r.surface_gap[ok], rtol=0, atol=1e-9)
+    if config.surface_clearance is not None:
+        np.testing.assert_allclose(k.surface_gap[ok], r.surface_gap[ok], rtol=0, atol=1e-9)
+    else:
+        # not a test: the search leaves the gap to surface_gaps, which must give the reference's for any candidate
+        assert np.isnan(k.surface_gap).all()
+    ps, ks = np.nonzero(ok)
+    np.testing.assert_allclose(surface_gaps(model, hand, config, k, ps, ks), r.surface_gap[ps, ks], rtol=0, atol=1e-9)
     assert np.isnan(k.desk_gap[~ok]).all() and np.isnan(k.surface_gap[~ok]).all()
     np.testing.assert_allclose(k.s1[ok], r.s1[ok], rtol=0, atol=1e-12)
     np.testing.assert_allclose(k.s2[ok], r.s2[ok], rtol=0, atol=1e-12)

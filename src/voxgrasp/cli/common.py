@@ -170,13 +170,13 @@ def plan_config(args):
 
 def _robot(args, cfg):
     """--robot, --tool-frame, --map, --start, --object-pose, --f3 into the [robot] configuration."""
-    from voxgrasp.robot.manipulability import F3Config
-
     if not getattr(args, "robot", None):
         for opt in ("map", "start", "object_pose", "f3", "tool_frame"):
             if getattr(args, opt, None) is not None:
                 raise VoxgraspError(f"--{opt.replace('_', '-')} needs --robot (katana, katana-mobile or a URDF)")
         return cfg
+    from voxgrasp.robot.manipulability import F3Config  # (a plan without a robot loads none of it)
+
     rc = cfg.robot
     changes = {"name": args.robot}
     if args.tool_frame:

@@ -25,6 +25,7 @@ from voxgrasp.core.scoring.contact_area import contact_normal_deviation
 from voxgrasp.core.scoring.objective import ObjectiveConfig, objective
 from voxgrasp.core.scoring.terms import TERMS, TermInputs
 from voxgrasp.core.search import REASON_KEYS, Candidates, SearchConfig, search_candidates
+from voxgrasp.core.search.surface_gap import surface_gaps
 from voxgrasp.core.stages import STAGES, StageContext, ordered, resolve, stage_config_class
 from voxgrasp.core.voxel_model import VoxelConfig, VoxelModel, build_voxel_model
 
@@ -79,11 +80,23 @@ class PlanConfig:
         return self.stage(name)
 
     def to_dict(self) -> dict:
-        """Plain nested dictionaries, one table per part and per stage (the TOML layout; for JSON)."""
+        """Plain nested dictionaries, one table per part and per configured stage (the TOML layout; for JSON).
+
+        A stage registered by import path that the configuration does not name is off and has no table.
+        """
         out = {f.name: dataclasses.asdict(getattr(self, f.name)) for f in dataclasses.fields(self) if f.name != "stages"}
-        for name in ordered(STAGES):
-            out[name] = dataclasses.asdict(self.stage(name))
+        for name, settings in _known_stages(self):
+            out[name] = dataclasses.asdict(settings)
         return out
+
+
+def _known_stages(config: PlanConfig) -> list:
+    """(name, settings) of every stage in running order, but for stages registered by import path that the
+    configuration does not name: those are off by their defaults, and reading them would load their module
+    (a plan without a robot loads no robot code)."""
+    named = {_stage_name(s): s for s in config.stages}
+    return [(name, named[name] if name in named else config.stage(name)) for name in ordered(STAGES)
+            if name in named or not isinstance(STAGES[name].config, str)]
 
 
 def _stage_name(settings) -> str:
@@ -139,6 +152,10 @@ def _grasps(model: VoxelModel, cand: Candidates, F: np.ndarray, terms: dict, ord
     K = F.shape[1]
     ps, ks = np.divmod(order, K)
     poses = cand.hand2obj(ps, ks)
+    # the search measures surface gaps only where they are a test; the returned grasps report theirs
+    gaps = cand.surface_gap[ps, ks]
+    if np.isnan(gaps).any():
+        gaps = surface_gaps(model, config.hand, config.search, cand, ps, ks)
     # contact normals from the surface voxels where the search placed them
     surface = model.surface_points if config.search.positions == "means" else model.surface_centres
     pads = dict(pad_length=config.hand.pad_length, pad_width=config.hand.pad_width, depth=config.search.contact_depth * model.voxel_size)
@@ -157,10 +174,10 @@ def _grasps(model: VoxelModel, cand: Candidates, F: np.ndarray, terms: dict, ord
             xi=float(cand.xi[k]),
             clearance=float(cand.clearance[p, k]),
             desk_gap=float(cand.desk_gap[p, k]),
-            surface_gap=float(cand.surface_gap[p, k]),
+            surface_gap=float(gap),
             normal_deviation=float(contact_normal_deviation(surface, model.surface_normals, pose, float(cand.width[p, k]), **pads).max()),
         )
-        for rank, (p, k, pose) in enumerate(zip(ps, ks, poses), start=1)
+        for rank, (p, k, pose, gap) in enumerate(zip(ps, ks, poses, gaps), start=1)
     ]
 
 
@@ -200,8 +217,7 @@ def plan(source: OrientedPoints | VoxelModel, config: PlanConfig = PlanConfig(),
     ranked = finite[np.lexsort((finite, flat[finite]))]
     # the stages that run, and how many grasps each must hand on: a later stage's needs (a model trial
     # simulates its N best whatever `top` asks for) set what the earlier ones keep
-    active = [(name, config.stage(name)) for name in ordered(STAGES)]
-    active = [(name, s) for name, s in active if s.active()]
+    active = [(name, s) for name, s in _known_stages(config) if s.active()]
     need, wants = max(0, int(top)), []
     for _, settings in reversed(active):
         wants.append(need)

@@ -74,7 +74,9 @@ class Stage:
     order : int
         Stages run in increasing order.
     config : str or type
-        Its configuration class, or ``"module:Class"`` imported on first use.
+        Its configuration class, or ``"module:Class"`` imported on first use.  A stage registered by import
+        path must be off by its defaults: a plan whose configuration does not name it skips it unread
+        (so that a plan without a robot loads no robot code).
     run : str or callable
         Its function, or ``"module:function"`` imported on first use.
     """

@@ -23,7 +23,7 @@ sides, or noise) — the grasp search can require a minimum.
 Volumetric model (solid)
 ------------------------
 A voxel grid one voxel larger than the model on every side is flood-filled
-from its corner, moving across faces (6-connectivity, ``scipy.ndimage.label``)
+from its corner, moving across faces (6-connectivity; :mod:`voxgrasp.core.voxel_fill`)
 and stopped by every voxel that holds at least one oriented point — any point
 is evidence of surface, even in a voxel too sparse to be a surface voxel.
 What the flood reaches is outside.  The solid is the rest, less the voxels
@@ -36,7 +36,7 @@ Holes in the surface.  The thin model is one voxel thick, and a single
 empty voxel in it (a sampling gap, an unseen patch, a thick SFM shell with
 gaps) lets a face-connected flood in, leaving only the shell as "solid".
 With ``close_gaps="auto"`` (the default) the plain fill is tried first; when
-a morphological closing of the occupied voxels (``scipy.ndimage``) encloses
+a morphological closing of the occupied voxels (3 × 3 × 3 cube) encloses
 much more than the plain fill did (more than twice its interior, plus 8
 voxels), the plain fill leaked and the smallest closing that seals (1, then 2
 iterations: gaps up to 2 or 4 voxels) is used instead, with a warning.  A
@@ -57,13 +57,10 @@ import numpy as np
 
 from voxgrasp.core.errors import VoxgraspError
 from voxgrasp.core.oriented_points import OrientedPoints
+from voxgrasp.core.voxel_fill import close_cube, grow_within, outside_of
 
 __all__ = ["VoxelConfig", "VoxelModel", "build_voxel_model", "check_cloud", "save_voxel_model", "load_voxel_model"]
 
-# scipy.ndimage's structuring elements, built without importing it (it is imported where a fill runs)
-_FACE_CONNECTIVITY = np.zeros((3, 3, 3), bool)  # generate_binary_structure(3, 1): the 6 face neighbours
-_FACE_CONNECTIVITY[1, 1, :] = _FACE_CONNECTIVITY[1, :, 1] = _FACE_CONNECTIVITY[:, 1, 1] = True
-_CUBE = np.ones((3, 3, 3), bool)  # generate_binary_structure(3, 3); closing: seals holes in sheets, at edges and corners too
 _DENSE_CELL_LIMIT = 16_000_000  # grids up to this many cells are counted with bincount
 
 
@@ -250,15 +247,12 @@ def _fill(seen: np.ndarray, kept: np.ndarray, close_gaps: int) -> np.ndarray:
     fuzz), so stray points and the closing do not fatten the solid; fuzz deeper
     inside stays solid.
     """
-    from scipy import ndimage
-
     wall = seen
     if close_gaps:
-        wall = ndimage.binary_closing(seen, structure=_CUBE, iterations=close_gaps) | seen
-    labels, _ = ndimage.label(~wall, structure=_FACE_CONNECTIVITY)
-    outside = labels == labels[0, 0, 0]
+        wall = close_cube(seen, close_gaps) | seen
+    outside = outside_of(wall)
     fuzz = wall & ~kept
-    outside = ndimage.binary_dilation(outside, structure=_FACE_CONNECTIVITY, iterations=close_gaps + 1, mask=outside | fuzz)
+    outside = grow_within(outside, outside | fuzz, close_gaps + 1)
     return ~outside
 
 

@@ -45,6 +45,13 @@ class Candidates:
         How far each finger opens beyond ``width`` as the hand moves in, m (NaN where infeasible):
         the hand's ``approach_clearance``, or less where the lower finger would otherwise go below
         the support plane (down to ``SearchConfig.min_clearance``).
+    desk_gap : ndarray
+        The hand's lowest point above the support plane along the approach, m (NaN where infeasible).
+    surface_gap : ndarray
+        The palm's and the finger backs' least distance outside the modelled surface along the approach, m;
+        computed only when ``SearchConfig.surface_clearance`` is a test, NaN otherwise (a pass over every
+        surface voxel per candidate); :func:`voxgrasp.core.search.surface_gap.surface_gaps` gives it for
+        chosen candidates, and the planner's grasps report it.
     """
 
     reason: np.ndarray

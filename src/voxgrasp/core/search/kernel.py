@@ -483,11 +483,15 @@ def _search_kernel(surface, cells, params, out):
                         continue
                     cl = max(c_hi, 0.0)  # (c_hi may be a rounding under 0 where the closed finger touches the desk)
                     # the surface gap: the palm's and the opened fingers' swept boxes against every surface position
-                    sg = _surface_gap(s_all, t_all, d_all, v, cs, sn, np.floor(s_all[p] + 0.5) * v - psh * cs,
-                                      np.floor(t_all[p] + 0.5) * v - psh * sn, dp + mid, width, cl, L, W, T, Pd, Pw, Ph, D_app) - inflation
-                    if surf_clear >= 0.0 and sg < surf_clear - 1e-9:
-                        reason[p, k] = 9
-                        continue
+                    # (O(M) per candidate: only when it is a test; :func:`surface_gaps` gives it for ranked grasps)
+                    sg = np.nan
+                    if surf_clear >= 0.0:
+                        sg = _surface_gap(s_all, t_all, d_all, v, cs, sn, np.floor(s_all[p] + 0.5) * v - psh * cs,
+                                          np.floor(t_all[p] + 0.5) * v - psh * sn, dp + mid, width, cl, L, W, T, Pd, Pw, Ph,
+                                          D_app) - inflation
+                        if sg < surf_clear - 1e-9:
+                            reason[p, k] = 9
+                            continue
                     reason[p, k] = 0
                     width_out[p, k] = width
                     clear_out[p, k] = cl
