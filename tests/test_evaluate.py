@@ -180,3 +180,35 @@ def test_the_report_records_the_package_versions_it_ran_with(smoke_report):
     env = smoke_report["summary"]["environment"]
     assert env["numpy"] == np.__version__ and env["trimesh"] == trimesh.__version__ and env["python"]
     assert f"numpy {np.__version__}" in report_markdown(smoke_report).split("| method |")[0]
+
+
+def test_planned_gaps_count_the_poses_closer_than_the_clearances():
+    from voxgrasp.core.planner import PlanConfig
+    from voxgrasp.core.search import SearchConfig
+    from voxgrasp.eval.evaluate import planned_gaps
+
+    rows = [{"voxgrasp": {"planned_desk_gap_mm": [2.5, 1.999, None], "planned_surface_gap_mm": [3.0, None, 1.5]}},
+            {"voxgrasp": {"planned_desk_gap_mm": [], "planned_surface_gap_mm": []}}]
+    cfg = EvalConfig(plan=PlanConfig(search=SearchConfig(desk_clearance=0.002, surface_clearance=0.002)))
+    g = planned_gaps(rows, cfg)
+    assert (g["grasps"], g["closer_to_desk"], g["closer_to_model"]) == (3, 1, 1)
+    assert (g["min_desk_gap_mm"], g["min_surface_gap_mm"]) == (1.999, 1.5)
+    off = planned_gaps(rows, EvalConfig(plan=PlanConfig(search=SearchConfig(desk_clearance=0.002))))
+    assert off["closer_to_model"] is None and off["surface_clearance_mm"] is None
+
+
+def test_a_real_evaluation_reports_planned_gaps_at_least_the_clearances():
+    from voxgrasp.core.planner import PlanConfig
+    from voxgrasp.core.search import SearchConfig
+
+    cfg = EvalConfig(top_k=3, plan=PlanConfig(search=SearchConfig(desk_clearance=0.002, surface_clearance=0.002)))
+    rep = evaluate([place_mesh("box", *_box_mesh())], cfg)
+    g = rep["summary"]["planned_gaps"]
+    assert g["grasps"] >= 1 and g["closer_to_desk"] == 0 and g["closer_to_model"] == 0
+    assert g["min_desk_gap_mm"] >= 2.0 - 1e-6 and g["min_surface_gap_mm"] >= 2.0 - 1e-6
+    assert "Planned hand poses" in report_markdown(rep)
+
+
+def _box_mesh():
+    m = trimesh.creation.box((0.06, 0.04, 0.05))
+    return np.asarray(m.vertices), np.asarray(m.faces)

@@ -122,12 +122,15 @@ def cmd_evaluate(args) -> int:
                             strict=StrictConfig(gripper=GRIPPERS[args.gripper]), plan=plan_cfg))
     outs = outputs(args, [("--out", "out", (), True)], input_files(args))
     with outs:
-        objects = _eval_objects(args.objects or ["ycb"], args.limit, show, pose=args.pose, hand=plan_cfg.hand, pose_seed=args.pose_seed)
-        if not objects:
+        # settled poses: seed i drops the objects from the orientations of pose seed POSE_SEED + i
+        per_seed = args.pose == "settled" and args.seeds > 1
+        placed = [_eval_objects(args.objects or ["ycb"], args.limit, show, pose=args.pose, hand=plan_cfg.hand,
+                                pose_seed=args.pose_seed + (i if per_seed else 0)) for i in range(args.seeds if per_seed else 1)]
+        if not placed[0]:
             raise VoxgraspError("no objects to evaluate")
         reports, lines = {}, []
         for noise in (["paper", "none"] if args.noise == "both" else [args.noise]):
-            runs = [evaluate(objects, replace(base, noise=noise, seed=args.seed + i), progress=show) for i in range(args.seeds)]
+            runs = [evaluate(placed[i if per_seed else 0], replace(base, noise=noise, seed=args.seed + i), progress=show) for i in range(args.seeds)]
             rep = runs[0] if len(runs) == 1 else combine_seeds(runs)
             reports[noise] = rep
             if args.out:
@@ -168,7 +171,7 @@ def add_parsers(sub) -> None:
     s.add_argument("--pose", choices=["holdable", "lowest", "settled"], default="holdable",
                    help="resting pose: the lowest-energy stable face on which the jaw fits (default), the lowest-energy one, "
                         "or dropped in MuJoCo from a random orientation (settled, seeded by --pose-seed)")
-    s.add_argument("--pose-seed", type=seed, default=0, help="seed of the settled poses' drop orientations")
+    s.add_argument("--pose-seed", type=seed, default=0, help="seed of the settled poses' drop orientations (with --seeds N, seed i uses POSE_SEED + i)")
     s.add_argument("--judge", choices=["project", "strict"], default="project",
                    help="the project's judge, or the strict one (swept collisions, μ 0.5-1.0 and mass swept, YCB masses)")
     s.add_argument("--gripper", choices=["paper", "katana"], default="paper",

@@ -159,6 +159,9 @@ def evaluate_object(obj: PlacedObject, config: EvalConfig = EvalConfig(), *, ext
                  "feasible": result.n_feasible, "convex_parts": len(obj.parts)}
     ours = _trials(judge, [(g.hand2obj, g.width, g.clearance) for g in result.grasps[: config.top_k]])
     row["voxgrasp"] = _summary(ours, config.top_k)
+    top = result.grasps[: config.top_k]
+    row["voxgrasp"]["planned_desk_gap_mm"] = [_mm(g.desk_gap) for g in top]
+    row["voxgrasp"]["planned_surface_gap_mm"] = [_mm(g.surface_gap) for g in top]
     if config.judge == "strict":
         row["mass_kg"] = list(judge.masses)
     if config.oracle:
@@ -180,6 +183,25 @@ def evaluate_object(obj: PlacedObject, config: EvalConfig = EvalConfig(), *, ext
         poses = list(planner(cloud))[: config.top_k]
         row[name] = _summary(_trials(judge, poses), config.top_k)
     return row
+
+
+def _mm(metres) -> float | None:
+    """Metres as millimetres for JSON (None for a missing or infinite gap: nothing lies behind a pad)."""
+    return round(1000 * float(metres), 3) if metres is not None and np.isfinite(metres) else None
+
+
+def planned_gaps(rows: list, config: EvalConfig) -> dict:
+    """How close the planned hand poses come to the desk and to the model, over every judged voxgrasp grasp
+    (issue 23's target: none closer than the clearances)."""
+    desk = [d for r in rows for d in r["voxgrasp"].get("planned_desk_gap_mm", []) if d is not None]
+    surf = [d for r in rows for d in r["voxgrasp"].get("planned_surface_gap_mm", []) if d is not None]
+    sc = config.plan.search.surface_clearance
+    dc_mm, sc_mm = 1000 * config.plan.search.desk_clearance, None if sc is None else 1000 * sc
+    return {"grasps": sum(len(r["voxgrasp"].get("planned_desk_gap_mm", [])) for r in rows),
+            "desk_clearance_mm": dc_mm, "surface_clearance_mm": sc_mm,
+            "closer_to_desk": sum(d < dc_mm - 1e-6 for d in desk),
+            "closer_to_model": sum(d < sc_mm - 1e-6 for d in surf) if sc_mm is not None else None,
+            "min_desk_gap_mm": min(desk) if desk else None, "min_surface_gap_mm": min(surf) if surf else None}
 
 
 def _summary(results: list, k: int) -> dict:
@@ -245,6 +267,7 @@ def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(),
             fails[k] = fails.get(k, 0) + v
     summary["voxgrasp_failures"] = fails
     summary["voxgrasp_top1_failures"] = _top1_failures(rows)
+    summary["planned_gaps"] = planned_gaps(rows, config)
     return {"rows": rows, "summary": summary}
 
 
@@ -306,6 +329,15 @@ def combine_seeds(reports: Sequence[dict]) -> dict:
             fails[k] = fails.get(k, 0) + v
     summary["voxgrasp_failures"] = fails
     summary["voxgrasp_top1_failures"] = _top1_failures([r for rep in reports for r in rep["rows"]])
+    summary["untakeable_per_seed"] = [rep["summary"].get("untakeable", []) for rep in reports]
+    summary["untakeable"] = sorted({n for rep in reports for n in rep["summary"].get("untakeable", [])})
+    gaps = [rep["summary"]["planned_gaps"] for rep in reports if "planned_gaps" in rep["summary"]]
+    if gaps:
+        mins = {k: [g[k] for g in gaps if g[k] is not None] for k in ("min_desk_gap_mm", "min_surface_gap_mm")}
+        summary["planned_gaps"] = {**gaps[0], "grasps": sum(g["grasps"] for g in gaps),
+                                   "closer_to_desk": sum(g["closer_to_desk"] for g in gaps),
+                                   "closer_to_model": None if gaps[0]["closer_to_model"] is None else sum(g["closer_to_model"] for g in gaps),
+                                   **{k: min(v) if v else None for k, v in mins.items()}}
     rows = []
     for i, name in enumerate(names):
         per = [rep["rows"][i] for rep in reports]
@@ -413,7 +445,8 @@ def report_markdown(report: dict) -> str:
     if oracle:
         lines += ["", f"oracle: held if any of voxgrasp's {s.get('oracle_n', '?')} best distinct grasps holds (its top-K column: the share of "
                   "them that hold) — the most a better ranking of the same candidates could reach."]
-    lines += ["", f"voxgrasp failures by reason: {s['voxgrasp_failures'] or 'none'}; top-1 failures: {s.get('voxgrasp_top1_failures') or 'none'}", ""]
+    lines += ["", f"voxgrasp failures by reason: {s['voxgrasp_failures'] or 'none'}; top-1 failures: {s.get('voxgrasp_top1_failures') or 'none'}", "",
+              *_gaps_lines(s)]
     if errors:
         lines += ["Objects that could not be evaluated: " + "; ".join(errors), ""]
     lines += ["| object | plan ms | voxgrasp top-1 | voxgrasp top-K | random top-K | top-down | voxgrasp failures |" + (" oracle: first held rank |" if oracle else ""),
@@ -424,6 +457,18 @@ def report_markdown(report: dict) -> str:
         lines.append(f"| {r['object']} | {1000 * r.get('plan_s', float('nan')):.0f} | {'✓' if v['top1'] else '✗'} | {100 * v['topk_rate']:.0f} % | "
                      f"{100 * r['random']['topk_rate']:.0f} % | {'✓' if r['topdown']['top1'] else '✗'} | {v['failures'] or ''} |{extra}")
     return "\n".join(lines) + "\n"
+
+
+def _gaps_lines(s: dict) -> list[str]:
+    g = s.get("planned_gaps")
+    if not g:
+        return []
+    model = (f"{g['closer_to_model']} closer than the {g['surface_clearance_mm']:g} mm surface clearance to the model"
+             if g["surface_clearance_mm"] is not None else "no surface clearance set")
+    fmt = lambda x: "–" if x is None else f"{x:.2f} mm"  # noqa: E731
+    return [f"Planned hand poses (the {g['grasps']} judged voxgrasp grasps, along the approach): {g['closer_to_desk']} closer than the "
+            f"{g['desk_clearance_mm']:g} mm desk clearance to the desk, {model}; least desk gap {fmt(g['min_desk_gap_mm'])}, "
+            f"least surface gap {fmt(g['min_surface_gap_mm'])}.", ""]
 
 
 def _seeds_markdown(report: dict, methods: list, seeds: list) -> str:
@@ -442,6 +487,7 @@ def _seeds_markdown(report: dict, methods: list, seeds: list) -> str:
                      f"{100 * q['topk_mean']:.1f} % [{100 * q['topk_min']:.1f}–{100 * q['topk_max']:.1f}] | {pct(q['top1_per_seed'])} | {pct(q['topk_per_seed'])} |")
     lines += _takeable_lines(s, methods)
     lines += ["", f"voxgrasp failures by reason, all seeds: {s['voxgrasp_failures'] or 'none'}; top-1 failures: {s.get('voxgrasp_top1_failures') or 'none'}", "",
+              *_gaps_lines(s),
               "| object | plan ms (median) | voxgrasp top-1 held | voxgrasp top-K | random top-K | top-down held | voxgrasp failures (all seeds) |",
               "|---|---:|:---:|---:|---:|:---:|---|"]
     for r in report["rows"]:
