@@ -1,5 +1,6 @@
 """voxgrasp batch: inputs and hashes, the store, resume after a kill, poisoned inputs, Ray (via --address) = local."""
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -19,6 +20,7 @@ import pytest
 from voxgrasp.eval.batch import BatchConfig, deterministic, resolve_inputs, run_batch
 from voxgrasp.eval.batch_store import ResultStore, read_table
 from voxgrasp.cli.main import main
+from voxgrasp.core.config import load_config
 from voxgrasp.core.errors import VoxgraspError
 from voxgrasp.perception.formats import write_oriented_points
 from voxgrasp.perception.objects import make_object
@@ -140,7 +142,7 @@ def test_resume_after_a_kill_half_way(tmp_path):
     assert [r["object"] for r in read_table(out / "results.parquet").to_pylist()] == objects
     # the resumed results are those of an uninterrupted run
     whole = tmp_path / "whole"
-    run_batch(objects, BatchConfig(mode="plan", top_k=3), whole, engine="local")
+    run_batch(objects, BatchConfig(mode="plan", top_k=3, plan=load_config(None)), whole, engine="local")  # the CLI's default
     a, b = _parts(out), _parts(whole)
     assert {k: deterministic(v) for k, v in a.items()} == {k: deterministic(v) for k, v in b.items()}
 
@@ -241,7 +243,7 @@ def test_cli_address_worker_death_and_poisoned_input(ray_head, tmp_path, monkeyp
     assert sphere["status"] == "ok" and sphere["attempts"] == 2 and "worker died" in sphere["first_error"]
     assert recs[f"file:{bad.resolve()}"]["error_category"] == "invalid input"
     monkeypatch.delenv("VOXGRASP_BATCH_CRASH")  # (the local engine would end this very process)
-    run_batch(objects, PLAN, tmp_path / "local", engine="local")
+    run_batch(objects, dataclasses.replace(PLAN, plan=load_config(None)), tmp_path / "local", engine="local")  # the CLI's default
     a = _parts(tmp_path / "local")
     assert {k: deterministic(v) for k, v in a.items()} == {k: deterministic(v) for k, v in recs.items()}
     assert all(len(recs[f"object:{o}"]["result"]["grasps"]) == 5 for o in PLAN_OBJECTS)

@@ -5,7 +5,8 @@ from voxgrasp.core.errors import VoxgraspError
 
 
 def test_defaults_and_partial_tables(tmp_path):
-    assert load_config(None) == Config()
+    assert load_config(None) == load_config("default")
+    assert load_config("paper") == Config()  # the paper's method is every key's documented default
     p = tmp_path / "c.toml"
     p.write_text("[voxel]\nvoxel_size = 0.01\nclose_gaps = 0\n")
     cfg = load_config(p)
@@ -59,6 +60,6 @@ def test_presets_by_name():
 
     assert load_config("paper") == PlanConfig()  # the paper's method is the defaults of every table
     assert load_config("balanced") == load_config(Path(__file__).parents[1] / "examples" / "balanced.toml")
-    assert set(PRESETS) == {"paper", "balanced"}
+    assert set(PRESETS) == {"default", "paper", "balanced"}
     with pytest.raises(VoxgraspError, match="nor a preset"):
         load_config("no-such-preset")

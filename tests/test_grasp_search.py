@@ -9,7 +9,7 @@ from voxgrasp.perception.objects import make_object
 from voxgrasp.core.oriented_points import OrientedPoints
 from voxgrasp.perception.scene import hand_lowest_point
 from voxgrasp.perception.shape_error import PAPER_SHAPE_ERROR
-from voxgrasp.core.voxel_model import build_voxel_model
+from voxgrasp.core.voxel_model import VoxelConfig, build_voxel_model
 
 V = 0.005
 
@@ -231,8 +231,8 @@ def test_bad_pad_shifts():
     with pytest.raises(VoxgraspError, match="start with 0"):
         SearchConfig(pad_shifts=(0.01,))
     m = build_voxel_model(make_object("sphere", seed=0))
-    with pytest.raises(VoxgraspError, match="half the pad length"):
-        search_candidates(m, config=SearchConfig(pad_shifts=(0.0, 0.05)))
+    # a shift past the pad's end is searched at the most that keeps P1 under the pad (27.5 mm: 60 mm pad, 5 mm voxels)
+    assert set(np.round(search_candidates(m, config=SearchConfig(pad_shifts=(0.0, 0.05))).shift, 6)) == {0.0, 0.0275}
 
 
 def test_mean_positions_measure_the_width_to_a_fraction_of_a_voxel():
@@ -309,3 +309,15 @@ def test_levelled_side_walls_are_closed_on_horizontally_whatever_their_tilt():
     # tilted and not levelled, the jaw closes 8° off the horizontal: its lower finger meets the desk more often
     plain = search_candidates(tilted, hand, SearchConfig(**base))
     assert plain.feasible[side].sum() < a.feasible[side].sum()
+
+
+def test_a_pad_shift_past_the_voxel_limit_is_searched_at_the_limit():
+    # 27.5 mm is the most for 5 mm voxels; with 10 mm voxels the search takes 25 mm, the same as asking for it
+    m = build_voxel_model(make_object("box", seed=0), VoxelConfig(voxel_size=0.01))
+    capped = search_candidates(m, config=SearchConfig(pad_shifts=(0.0, 0.0275)))
+    exact = search_candidates(m, config=SearchConfig(pad_shifts=(0.0, 0.025)))
+    np.testing.assert_array_equal(capped.shift, exact.shift)
+    np.testing.assert_array_equal(capped.reason, exact.reason)
+    assert set(np.round(capped.shift, 6)) == {0.0, 0.025}
+    # two shifts capped to one are searched once
+    assert len(search_candidates(m, config=SearchConfig(pad_shifts=(0.0, 0.026, 0.0275))).xi) == len(exact.xi)

@@ -38,9 +38,11 @@ from voxgrasp.core.stages import STAGES, ordered, stage_config_class
 
 __all__ = ["Config", "PRESETS", "load_config", "config_from_dict", "config_to_dict"]
 
-#: Named configurations shipped with the package (``src/voxgrasp/data/presets/NAME.toml``): ``paper``, the
-#: paper's own method; ``balanced``, the options that hold more YCB objects (docs/method.md).
-PRESETS = ("paper", "balanced")
+#: Named configurations shipped with the package (``src/voxgrasp/data/presets/NAME.toml``): ``default``, what
+#: measured best on the tuning set under the strict judge (used when no configuration is given;
+#: docs/evaluation/default-choice/); ``paper``, the paper's own method (every key at its documented default);
+#: ``balanced``, the options chosen on YCB under the project's judge (docs/method.md).
+PRESETS = ("default", "paper", "balanced")
 
 #: The whole configuration: the planner's tables and one per stage.
 Config = PlanConfig
@@ -74,7 +76,10 @@ def config_to_dict(config: PlanConfig) -> dict[str, Any]:
 
 
 def load_config(path: str | os.PathLike | None) -> PlanConfig:
-    """Read a TOML configuration file, or a preset by name (:data:`PRESETS`); ``None`` gives the defaults.
+    """Read a TOML configuration file, or a preset by name (:data:`PRESETS`); ``None`` gives the ``default`` preset.
+
+    A file's keys not given keep their documented defaults, which are the paper's method (the ``paper``
+    preset); the ``default`` preset is a file like any other (copy it to change one key of it).
 
     Raises
     ------
@@ -82,7 +87,7 @@ def load_config(path: str | os.PathLike | None) -> PlanConfig:
         Missing file, TOML syntax error, unknown tables or keys, wrong types, values out of range.
     """
     if path is None:
-        return PlanConfig()
+        path = "default"
     if str(path) in PRESETS:
         from importlib import resources
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from voxgrasp.core.errors import VoxgraspError
 
-__all__ = ["SearchConfig", "REASONS", "REASON_KEYS"]
+__all__ = ["SearchConfig", "REASONS", "REASON_KEYS", "effective_pad_shifts"]
 
 #: Rejection reasons, by code.  0 is feasible.
 REASONS: dict[int, str] = {
@@ -61,12 +61,12 @@ class SearchConfig:
     surface_clearance : float or None
         The palm and the backs of the fingers stay at least this far outside the modelled surface at every
         pose of the approach, m (reason ``surface_clearance``; ``Candidates.surface_gap`` reports the
-        distance).  ``None`` (default): no such test (the paper's method; the cell-level ``collision`` test
-        stays).  2 mm is what a robot needs (docs/clearances.md: today's best grasps put the palm up to
-        2.5 mm inside the inflated surface; 2 mm keeps 66–87 % of the candidates and every object that had a
-        grasp), but it is not the default: with it the paper's Fig. 7 (default search) and Fig. 8
-        (``examples/balanced.toml``) lose their argmins (a 60 mm pad on a 60 mm box leaves the palm no room
-        above the noisy top), so it waits for a paper preset that keeps it off for those figures.
+        distance).  ``None`` here: no such test (the paper's method, the ``paper`` preset; the cell-level
+        ``collision`` test stays).  The ``default`` preset sets 2 mm, what a robot needs (docs/clearances.md:
+        without it the best grasps put the palm up to 2.5 mm inside the inflated surface; 2 mm keeps 66–87 %
+        of the candidates and every object that had a grasp) and what measured best under the strict judge
+        (docs/evaluation/default-choice/).  The paper's Figs. 7 and 8 keep it off (with it a 60 mm pad on a
+        60 mm box leaves the palm no room above the noisy top, and their argmins move).
         The check is exact on the swept volume (boxes moving along their own axis sweep boxes), finer than
         any step: the palm's box swept from the pre-grasp to the grasp pose, and each finger's box, opened by
         the grasp's clearance, swept the same way, against the surface points that lie behind the plane of
@@ -90,7 +90,9 @@ class SearchConfig:
         m.  ``(0,)`` (default) is the paper's pad centred on P1; e.g.
         ``(0, 0.015, 0.025)`` also tries P1 nearer the fingertips, which lets the
         hand hold low objects from above without its fingertips going into the desk.
-        Each shift adds a set of rotations (``K`` per shift).
+        Each shift adds a set of rotations (``K`` per shift).  A shift beyond half the pad length less
+        half a voxel is searched at that (the most that keeps P1's voxel under the pad), so one setting
+        serves 5 and 10 mm voxels and shorter pads (:func:`effective_pad_shifts`).
     axis_bin_deg : float
         Closing axes are grouped in direction bins of about this size, degrees;
         the voxels of a group share one closing axis (their mean normal), so the
@@ -161,3 +163,15 @@ class SearchConfig:
         """How far the modelled surface lies beyond the search's surface positions, m: half a voxel edge
         for ``positions = "centres"`` (0 for ``"means"``) plus ``noise_margin``."""
         return (0.5 * voxel_size if self.positions == "centres" else 0.0) + self.noise_margin
+
+
+def effective_pad_shifts(config: SearchConfig, pad_length: float, voxel_size: float) -> tuple:
+    """The pad shifts a search uses, m: each capped at ``(pad_length - voxel_size) / 2`` (the most that keeps P1's
+    voxel under the pad), repeats dropped, order kept; so one setting serves 5 and 10 mm voxels and any pad."""
+    cap = max((pad_length - voxel_size) / 2, 0.0)
+    out: list[float] = []
+    for shift in config.pad_shifts:
+        shift = min(shift, cap)
+        if shift not in out:
+            out.append(shift)
+    return tuple(out)

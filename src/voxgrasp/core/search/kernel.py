@@ -81,10 +81,9 @@ import time
 import numba
 import numpy as np
 
-from voxgrasp.core.errors import VoxgraspError
 from voxgrasp.core.hand import HandConfig
 from voxgrasp.core.search.candidates import Candidates
-from voxgrasp.core.search.config import REASON_KEYS, REASONS, SearchConfig
+from voxgrasp.core.search.config import REASON_KEYS, REASONS, SearchConfig, effective_pad_shifts
 from voxgrasp.core.search.geometry import cell_lists, closing_basis, group_axes, level_normals
 from voxgrasp.core.search.records import CellLists, KernelOutputs, KernelParams, SurfaceArrays
 from voxgrasp.core.voxel_model import VoxelModel
@@ -550,15 +549,13 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
     ge, gu, gw = closing_basis(axes)
     consistency = np.where(ok_normal, model.normal_consistency, 0.0)
     support_z = float(centres[:, 2].min()) if config.support_z is None else float(config.support_z)
-    r_lat = np.hypot(hand.pad_length / 2 + max(config.pad_shifts) + hand.palm_depth + hand.approach_distance, max(hand.palm_width, hand.pad_width) / 2)
+    r_lat = np.hypot(hand.pad_length / 2 + max(effective_pad_shifts(config, hand.pad_length, v)) + hand.palm_depth + hand.approach_distance, max(hand.palm_width, hand.pad_width) / 2)
     H = int(np.ceil(r_lat / v)) + 1
     # every voxel projects within r_cells of the centroid: the column map spans that, plus H each side
     centroid = centres.mean(axis=0)
     r_cells = int(np.ceil(np.linalg.norm(centres - centroid, axis=1).max() / v)) + 2
     map_side = 2 * (r_cells + H) + 3
-    shifts = config.pad_shifts
-    if max(shifts) > hand.pad_length / 2 - v / 2:
-        raise VoxgraspError(f"pad shifts must stay under half the pad length less half a voxel ({(hand.pad_length - v) / 2 * 1000:g} mm): P1 must stay under the pad")
+    shifts = effective_pad_shifts(config, hand.pad_length, v)
     rot_xi, rot_shift, slot_ptr, slot_rot, fp_ptr, fp_i, fp_j, fp_w, pm_ptr, pm_i, pm_j = cell_lists(hand, float(v), K, H, shifts)
     R = len(rot_xi)
     reason = np.zeros((M, R), np.int8)

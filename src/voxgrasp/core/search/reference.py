@@ -58,7 +58,7 @@ import numpy as np
 from voxgrasp.core.errors import VoxgraspError
 from voxgrasp.core.hand import HandConfig
 from voxgrasp.core.search.candidates import Candidates
-from voxgrasp.core.search.config import SearchConfig
+from voxgrasp.core.search.config import SearchConfig, effective_pad_shifts
 from voxgrasp.core.search.geometry import closing_basis, group_axes, level_normals
 from voxgrasp.core.voxel_model import VoxelModel
 
@@ -139,8 +139,8 @@ def reference_search(model: VoxelModel, hand: HandConfig = HandConfig(), config:
     clear_min = min(config.min_clearance * v, clear)
     cd = config.contact_depth * v
     cos_tol = np.cos(np.deg2rad(config.normal_tolerance_deg))
-    if max(config.pad_shifts) > (L - v) / 2:
-        raise VoxgraspError("pad shifts must stay under half the pad length less half a voxel")
+    # each shift at most (L - v) / 2 (P1's voxel under the pad); beyond L / 2 an error
+    shifts = effective_pad_shifts(config, L, v)
     pos = np.asarray(model.surface_points if config.positions == "means" else model.surface_centres, float)
     normals = level_normals(model.surface_normals, config.level_deg)
     usable = np.linalg.norm(normals, axis=1) > 0.5
@@ -152,8 +152,8 @@ def reference_search(model: VoxelModel, hand: HandConfig = HandConfig(), config:
     inflation = config.surface_inflation(v)
 
     K = config.n_rotations
-    rotations = [(2 * np.pi * k / K, sh) for sh in config.pad_shifts for k in range(K)]
-    reach = int(np.ceil((np.hypot(L, W) / 2 + max(config.pad_shifts) + Pd + D_app + Pw) / v)) + 2
+    rotations = [(2 * np.pi * k / K, sh) for sh in shifts for k in range(K)]
+    reach = int(np.ceil((np.hypot(L, W) / 2 + max(shifts) + Pd + D_app + Pw) / v)) + 2
     footprints = [_footprint(hand, v, xi, sh, reach) for xi, sh in rotations]
     palms = [_palm_cells(hand, v, xi, sh, reach) for xi, sh in rotations]
     R = len(rotations)
