@@ -138,3 +138,17 @@ def test_random_placements_lie_on_the_desk_and_repeat_with_the_seed():
         "summary": {"box": {"picks": 1, "success": 0, "free_hand_held": 1, "arm_link_contacts": 0}}}
     md = evaluation_markdown(ev)
     assert "| box | (4.00, 2.50, 0.10) | failed | lift: the object rose 3 mm | success | 0 |" in md
+
+
+def test_evaluate_pick_mode_on_a_ycb_object_writes_its_report(tmp_path):
+    from voxgrasp.cli.main import main
+
+    rc = main(["evaluate", "005_tomato_soup_can", "--pick", "1", "--out", str(tmp_path), "--tag", "t"])
+    assert rc == 0
+    ev = json.loads((tmp_path / "evaluate-pick-t.json").read_text())
+    (row,) = ev["rows"]
+    assert row["object"] == "005_tomato_soup_can" and row["placement"] == 0
+    assert {"success", "failed_stage", "free_hand_judge", "arm_link_contacts", "reached_vs_requested"} <= set(row)
+    assert ev["summary"]["all"]["picks"] == 1 and 0.0 <= ev["summary"]["all"]["success_rate"] <= 1.0
+    assert ev["configuration"]["search"]["surface_clearance"] == 0.002  # the default preset
+    assert "picks carried and placed" in (tmp_path / "evaluate-pick-t.md").read_text()

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from voxgrasp.cli.common import count, input_files, outputs, plan_config, seed
 from voxgrasp.core.errors import VoxgraspError
-from voxgrasp.core.io import json_text
+from voxgrasp.core.io import json_text, write_json
 
 __all__ = ["add_parsers", "cmd_evaluate", "cmd_experiment"]
 
@@ -44,10 +45,10 @@ def cmd_experiment(args) -> int:
     return 0
 
 
-def _eval_objects(spec: list[str], limit: int | None, progress: bool, pose: str = "lowest", hand=None, pose_seed: int = 0):
-    from voxgrasp.core.progress import track
-    from voxgrasp.eval.ycb import graspable_names, load_ycb, place_mesh, ycb_names
-    from voxgrasp.perception.objects import OBJECTS, paper_mesh
+def _object_names(spec: list[str], limit: int | None) -> list[str]:
+    """The object names of an evaluation's object list (``ycb``, ``heldout``, ``paper`` expanded), each checked."""
+    from voxgrasp.eval.ycb import graspable_names, ycb_names
+    from voxgrasp.perception.objects import OBJECTS
 
     names: list = []
     for token in spec:
@@ -73,6 +74,16 @@ def _eval_objects(spec: list[str], limit: int | None, progress: bool, pose: str 
             continue
         if token not in ycb and token not in OBJECTS and not Path(token).is_file():
             raise VoxgraspError(f"unknown object {token!r}: not a YCB name (`voxgrasp evaluate --list`), a built-in object or a mesh file")
+    return names
+
+
+def _eval_objects(spec: list[str], limit: int | None, progress: bool, pose: str = "lowest", hand=None, pose_seed: int = 0):
+    from voxgrasp.core.progress import track
+    from voxgrasp.eval.ycb import load_ycb, place_mesh, ycb_names
+    from voxgrasp.perception.objects import OBJECTS, paper_mesh
+
+    names = _object_names(spec, limit)
+    ycb = set(ycb_names())
     placed = []
     for token in track(names, "loading objects (convex decomposition, cached)", enabled=progress):
         if token.startswith("heldout:"):
@@ -121,6 +132,8 @@ def cmd_evaluate(args) -> int:
     base = check(EvalConfig(top_k=args.top, seed=args.seed, oracle=args.oracle, support=args.support, judge=args.judge,
                             strict=StrictConfig(gripper=GRIPPERS[args.gripper]), plan=plan_cfg))
     outs = outputs(args, [("--out", "out", (), True)], input_files(args))
+    if args.pick:
+        return _evaluate_picks(args, plan_cfg, outs, show)
     with outs:
         # settled poses: seed i drops the objects from the orientations of pose seed POSE_SEED + i
         per_seed = args.pose == "settled" and args.seeds > 1
@@ -139,6 +152,28 @@ def cmd_evaluate(args) -> int:
             lines.append(report_markdown(rep))
         outs.commit()
     print(json_text(reports) if args.json else "\n".join(lines))
+    return 0
+
+
+def _evaluate_picks(args, plan_cfg, outs, show: bool) -> int:
+    """``evaluate --pick N``: the whole pick and carry (voxgrasp.eval.pick) at N seeded placements per object."""
+    from voxgrasp.eval.pick import PickConfig, evaluate_picks, evaluation_markdown
+
+    names = [n for n in _object_names(args.objects or ["ycb"], args.limit) if not Path(n).is_file()]
+    if not names:
+        raise VoxgraspError("no objects to evaluate (the pick takes built-in, YCB and held-out objects)")
+    say = (lambda m: print(f"pick: {m}", file=sys.stderr, flush=True)) if show else None
+    with outs:
+        ev = evaluate_picks(names, args.pick, args.seed, PickConfig(plan=plan_cfg), progress=say)
+        md = evaluation_markdown(ev)
+        lines = []
+        if args.out:
+            stem = "evaluate-pick" + (f"-{args.tag}" if args.tag else "")
+            write_json(outs.staging("--out") / f"{stem}.json", ev)
+            (outs.staging("--out") / f"{stem}.md").write_text(md, encoding="utf-8")
+            lines.append(f"wrote {Path(args.out) / (stem + '.json')}, {Path(args.out) / (stem + '.md')}")
+        outs.commit()
+    print(json_text(ev) if args.json else "\n".join(lines + [md]))
     return 0
 
 
@@ -176,6 +211,9 @@ def add_parsers(sub) -> None:
                    help="the project's judge, or the strict one (swept collisions, μ 0.5-1.0 and mass swept, YCB masses)")
     s.add_argument("--gripper", choices=["paper", "katana"], default="paper",
                    help="squeeze force and closing speed of the strict judge's gripper (voxgrasp.sim.strict.GRIPPERS)")
+    s.add_argument("--pick", type=count(1, 1000), metavar="N",
+                   help="evaluate the whole pick and carry instead (the Katana on its base in the shipped room, MuJoCo): "
+                        "N seeded random placements on the desk per object, beside the free-hand judge's verdict")
     s.add_argument("--list", action="store_true", help="list the YCB objects and whether they fit the hand")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_evaluate, voxel=None, min_points=None, close_gaps=None, step=None)

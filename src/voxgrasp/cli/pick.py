@@ -29,8 +29,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add ``pick`` to the CLI's subparsers."""
     s = subparsers.add_parser("pick", help="the Katana on its mobile base picks an object off the desk, carries and "
                                            "places it, in MuJoCo (per-stage results, JSON, a picture strip)")
-    s.add_argument("--object", default="box", help="built-in object with a mesh (box, sphere, ellipsoid, cylinders, bottle)")
+    s.add_argument("--object", default="box", help="built-in object with a mesh (box, sphere, ellipsoid, cylinders, bottle), a YCB name or heldout:NAME")
     s.add_argument("--seed", type=seed, default=0, help="seed of the object's sampling and shape error")
+    s.add_argument("--config", help="planner configuration: TOML file or preset (default: the preset 'default')")
     s.add_argument("--map", default="", help="map_server YAML (default: the shipped room)")
     s.add_argument("--start", help="the base's start pose x,y,yaw (m, rad; default the room's 1,4,0)")
     s.add_argument("--object-pose", help="the object on the desk x,y,z,yaw (m above the desk top, rad; default 4.1,2.5,0,0)")
@@ -59,7 +60,10 @@ def run(args) -> int:
         kw["object_pose"] = _floats(args.object_pose, 4, "--object-pose")
     if args.drop:
         kw["drop_off"] = _floats(args.drop, 2, "--drop")
-    cfg = PickConfig(object=args.object, seed=args.seed, map=args.map, desk_height=args.desk_height, **kw)
+    from voxgrasp.cli.common import load_plan_config
+
+    cfg = PickConfig(object=args.object, seed=args.seed, map=args.map, desk_height=args.desk_height,
+                     plan=load_plan_config(args.config), **kw)
     out = Path(args.out)
     outs = outputs(args, [("--out", "out", (), True)], input_files(args))  # checked before any work
     if args.placements:

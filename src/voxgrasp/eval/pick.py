@@ -35,6 +35,7 @@ from importlib import resources
 
 import numpy as np
 
+from voxgrasp.core.config import load_config
 from voxgrasp.core.errors import VoxgraspError
 from voxgrasp.core.planner import PlanConfig, plan
 from voxgrasp.robot.base_motion import (EXAMPLE_ROOM_OBJECT, EXAMPLE_ROOM_START, BaseConfig, cost_field,
@@ -44,7 +45,7 @@ from voxgrasp.robot.reached import ReachedScoring
 from voxgrasp.robot.search import RobotSearchConfig, object_pose, search_robot
 from voxgrasp.robot.trajectory import TrajectoryConfig, pick_trajectory, time_path
 
-__all__ = ["PickConfig", "PickOutcome", "run_pick", "write_strip", "random_placements", "evaluate_picks",
+__all__ = ["PickConfig", "PickOutcome", "pick_object", "run_pick", "write_strip", "random_placements", "evaluate_picks",
            "evaluation_markdown"]
 
 
@@ -82,6 +83,8 @@ class PickConfig:
     mass, friction : float
         The simulated object's mass (kg) and the Coulomb coefficient of every contact.
     plan : PlanConfig
+        The planner's configuration (default: the ``default`` preset, as ``voxgrasp plan``; its robot stage is
+        replaced by the pick's own search).
     base : BaseConfig
     trajectory : TrajectoryConfig
     capsules : CapsuleConfig
@@ -102,7 +105,7 @@ class PickConfig:
     check_every: int = 5
     mass: float = 0.2
     friction: float = 0.8
-    plan: PlanConfig = field(default_factory=PlanConfig)
+    plan: PlanConfig = field(default_factory=lambda: load_config(None))
     base: BaseConfig = field(default_factory=BaseConfig)
     trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
     capsules: CapsuleConfig = field(default_factory=CapsuleConfig)
@@ -172,6 +175,35 @@ def _drop_candidates(cfg: PickConfig, rect: np.ndarray, obj_xy: np.ndarray) -> l
     return [obj_xy + d * axis for d in (-0.3, 0.3, -0.2, 0.2)]
 
 
+def pick_object(name: str, seed: int):
+    """The object of a pick: its observed oriented points (the paper's shape error, seed ``seed``), its mesh's
+    convex parts for MuJoCo, and its published mass (kg; None: the pick's ``mass``).
+
+    ``name`` is a built-in object with a mesh (box, sphere, ellipsoid, cylinders, bottle), a YCB object
+    (``005_tomato_soup_can``) or a held-out one (``heldout:NAME``); YCB and held-out objects rest in their
+    ``holdable`` pose (:func:`voxgrasp.eval.ycb.resting_transform`), on their own z = 0 like the built-ins.
+    """
+    from voxgrasp.perception.objects import OBJECTS, make_object, paper_mesh
+    from voxgrasp.perception.shape_error import PAPER_SHAPE_ERROR
+    from voxgrasp.sim.convex import convex_parts
+
+    if name in OBJECTS:
+        v, f = paper_mesh(name)
+        return make_object(name, seed=seed, shape_error=PAPER_SHAPE_ERROR), convex_parts(v, f), None
+    from voxgrasp.eval.masses import ycb_mass
+    from voxgrasp.eval.ycb import load_ycb, observed_cloud, ycb_names
+
+    if name.startswith("heldout:"):
+        from voxgrasp.eval.heldout import load_heldout
+
+        obj, mass = load_heldout(name.split(":", 1)[1], pose="holdable"), None
+    elif name in ycb_names():
+        obj, mass = load_ycb(name, pose="holdable"), ycb_mass(name)
+    else:
+        raise VoxgraspError(f"pick: unknown object {name!r}: a built-in object with a mesh, a YCB name or heldout:NAME")
+    return observed_cloud(obj, seed=seed, shape_error=PAPER_SHAPE_ERROR), obj.parts, mass
+
+
 def run_pick(cfg: PickConfig = PickConfig(), *, sim_config=None, progress=None) -> PickOutcome:
     """Plan and simulate one pick-and-carry.
 
@@ -188,9 +220,6 @@ def run_pick(cfg: PickConfig = PickConfig(), *, sim_config=None, progress=None) 
         ``report["success"]``, per-stage results with reasons, the chosen grasp's requested and reached poses,
         the joint trajectories, the arm contacts seen in the simulation, timings.
     """
-    from voxgrasp import PAPER_SHAPE_ERROR, make_object
-    from voxgrasp.perception.objects import paper_mesh
-    from voxgrasp.sim.convex import convex_parts
     from voxgrasp.sim.pick import STAGE_CHECKS, PickSimConfig, PickWorld, Segment, run_pick_sim
 
     say = progress or (lambda msg: None)
@@ -198,7 +227,7 @@ def run_pick(cfg: PickConfig = PickConfig(), *, sim_config=None, progress=None) 
     t0 = time.perf_counter()
     map_path = cfg.map or example_room_path()
     grid = read_map(map_path)
-    cloud = make_object(cfg.object, seed=cfg.seed, shape_error=PAPER_SHAPE_ERROR)
+    cloud, parts, published_mass = pick_object(cfg.object, cfg.seed)
     rc = RobotSearchConfig(name=cfg.robot, map=map_path, start=tuple(cfg.start), object_pose=tuple(cfg.object_pose),
                            base=cfg.base)
     pc = cfg.plan.with_stage(RobotSearchConfig())  # the planner without its robot stage: searched below
@@ -351,8 +380,6 @@ def run_pick(cfg: PickConfig = PickConfig(), *, sim_config=None, progress=None) 
     for name in ("approach", "reach"):
         t_, q_ = _reverse(*part(name))
         segs.append(Segment("place", t_, q_ + shift, "open", opening))
-    v, f = paper_mesh(cfg.object)
-    parts = convex_parts(v, f)
     rect_w = tuple(float(x) for x in rect)
     _, desk_cells = desk_under(grid, obj2world[:2, 3])
     world = PickWorld(
@@ -363,7 +390,7 @@ def run_pick(cfg: PickConfig = PickConfig(), *, sim_config=None, progress=None) 
         base_width=cfg.base.base_width, capsule_radii=cfg.capsules.radii, gripper_end=cfg.capsules.gripper_end,
         hand=hand, walls=grid.occupied & ~desk_cells, resolution=grid.resolution, origin=tuple(grid.origin),
         wall_height=cfg.wall_height, desk_rect=rect_w, desk_height=dz, parts=parts, obj2world=_up(obj2world, dz),
-        mass=cfg.mass, friction=cfg.friction)
+        mass=cfg.mass if published_mass is None else published_mass, friction=cfg.friction)
     timings["prepare"] = time.perf_counter() - t0 - sum(timings.values())
     # the free-hand judge's verdict on the same (reached) grasp, for comparison
     from voxgrasp.sim.judge import Judge
@@ -468,12 +495,20 @@ def evaluate_picks(objects, placements: int = 3, seed: int = 0, cfg: PickConfig 
         summary[name] = {"picks": len(rs), "success": sum(r["success"] for r in rs),
                          "free_hand_held": sum(r["free_hand_judge"] == "success" for r in rs),
                          "arm_link_contacts": sum(r["arm_link_contacts"] for r in rs)}
-    return {"seed": seed, "placements": placements, "map": map_path, "rows": rows, "summary": summary}
+    done = [r["reached_vs_requested"] for r in rows if r.get("reached_vs_requested")]
+    summary["all"]["success_rate"] = summary["all"]["success"] / max(1, summary["all"]["picks"])
+    summary["all"]["max_reached_vs_requested"] = {"position_m": max((d["position_m"] for d in done), default=None),
+                                                  "angle_rad": max((d["angle_rad"] for d in done), default=None)}
+    return {"seed": seed, "placements": placements, "map": map_path, "configuration": cfg.plan.to_dict(),
+            "rows": rows, "summary": summary}
 
 
 def evaluation_markdown(ev: dict) -> str:
     """The evaluation as a Markdown table (per pick, then per object)."""
-    lines = [f"Pick-and-carry, {ev['placements']} seeded placements per object (seed {ev['seed']}), map {ev['map']}", "",
+    a = ev["summary"].get("all")
+    total = "" if a is None else (f": {a['success']} of {a['picks']} picks carried and placed "
+                                  f"({100 * a['success'] / max(1, a['picks']):.1f} %), {a['arm_link_contacts']} arm-link contacts")
+    lines = [f"Pick-and-carry, {ev['placements']} seeded placements per object (seed {ev['seed']}), map {ev['map']}{total}", "",
              "| object | placement (x, y, yaw) | pick and carry | failed stage: reason | free-hand judge | contacts |",
              "|---|---|---|---|---|---:|"]
     for r in ev["rows"]:
