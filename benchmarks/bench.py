@@ -94,13 +94,39 @@ def bench_plan_objects(repeat: int, progress: bool = False) -> str:
                    f"≤ 10 ms for every object, issue 26: {'met' if worst <= 10 else 'NOT met'}).\n")
 
 
+def bench_plan_presets(repeat: int, progress: bool = False) -> str:
+    """In-process planning per paper object with the ``default`` preset (what ``voxgrasp plan`` uses) beside the
+    ``paper`` preset, the same clouds in the same run; the search's share of the default's time."""
+    from voxgrasp.core.config import load_config
+    from voxgrasp.core.planner import plan
+    from voxgrasp.perception.objects import make_object
+
+    presets = {name: load_config(name) for name in ("default", "paper")}
+    rows, worst = [], 0.0
+    for name in track(["box", "sphere", "ellipsoid", "cylinders", "bottle", "hollow_box"], "planning, two presets", enabled=progress):
+        cloud = make_object(name, seed=0, shape_error=PAPER_SHAPE_ERROR)
+        t = {k: median_time(lambda c=c: plan(cloud, c), repeat) for k, c in presets.items()}
+        search = plan(cloud, presets["default"]).timings["search"]
+        worst = max(worst, t["default"])
+        rows.append([name, f"{t['default'] * 1e3:.1f}", f"{t['paper'] * 1e3:.1f}", f"{t['default'] / t['paper']:.1f}×",
+                     f"{search * 1e3:.1f}"])
+    return ("Whole `plan()` (voxelize, search, scoring, stages), the paper's shape error, seed 0, one core.  The default "
+            "preset searches three pad positions and tests the 2 mm surface clearance of every candidate that passes the "
+            "other tests (a pass over the surface voxels each).\n\n"
+            + _table(["object", "default ms", "paper ms", "default / paper", "default: search ms"], rows)
+            + f"\nSlowest object with the default preset: {worst * 1e3:.1f} ms (issue 26: ≤ 10 ms for every paper object with "
+              f"the default configuration: {'met' if worst <= 0.010 else 'NOT met'}).\n")
+
+
 def bench_ycb_planning(repeat: int, quick: bool, progress: bool = False) -> str:
     """In-process planning time over the graspable YCB objects (the evaluation's clouds and configuration): median and p95."""
     from voxgrasp.core.planner import plan
     from voxgrasp.eval.evaluate import EvalConfig
     from voxgrasp.eval.ycb import graspable_names, load_ycb, observed_cloud
 
-    config = EvalConfig()
+    from voxgrasp.core.config import load_config
+
+    config = EvalConfig(plan=load_config(None))  # what `voxgrasp evaluate` plans with: the default preset
     names = graspable_names()[: 10 if quick else None]
     per_object = []
     for name in track(list(names), "YCB planning time", enabled=progress):
@@ -112,7 +138,7 @@ def bench_ycb_planning(repeat: int, quick: bool, progress: bool = False) -> str:
     slowest = max(per_object, key=lambda nt: nt[1])
     target = 0.050
     return (f"{len(ts)} graspable YCB objects resting as the evaluation places them (`holdable`), {config.n_points:,} sampled "
-            f"points with the paper's shape error, seed {config.seed}; the evaluation's plan configuration (support plane z = 0, "
+            f"points with the paper's shape error, seed {config.seed}; the evaluation's plan configuration (the default preset, support plane z = 0, "
             f"top {config.top_k}); each object's time is the median of {max(1, repeat // 2)} runs.\n\n"
             + _table(["objects", "median ms", "p95 ms", "slowest", "target (issue 26)"],
                      [[len(ts), f"{np.median(ts) * 1e3:.1f}", f"{p95 * 1e3:.1f}", f"{slowest[0]} {slowest[1] * 1e3:.1f} ms",
@@ -312,6 +338,10 @@ def run_bench(*, repeat: int = 7, out: str | os.PathLike | None = None, quick: b
         "## Planning time per object (issue: Grasp search; Tables I–II)",
         "",
         bench_plan_objects(repeat, progress),
+        "",
+        "## Planning time per object: the default preset beside the paper's (issue 26)",
+        "",
+        bench_plan_presets(repeat, progress),
         "",
         "## Planning time on YCB objects (issue 26)",
         "",
