@@ -27,7 +27,7 @@ import numpy as np
 
 from voxgrasp.core.errors import VoxgraspError
 
-__all__ = ["depth_figures", "judge_on_box", "next_view_figures", "next_view_loop", "ycb_next_view_figures", "ycb_view_count_figures", "ring_poses", "views_to_folder", "white_object_figures"]
+__all__ = ["depth_figures", "judge_on_box", "next_view_figures", "next_view_loop", "robot_reach", "ycb_next_view_figures", "ycb_view_count_figures", "ring_poses", "views_to_folder", "white_object_figures"]
 
 
 def ring_poses(target, *, n: int, distance: float, elevations_deg=(35.0,), start_deg: float = 0.0) -> list[np.ndarray]:
@@ -219,7 +219,7 @@ def depth_figures(*, view_counts=(1, 2, 4, 8), size=(640, 480), box_size=(0.06, 
 
 
 def next_view_loop(scene_xml: str, lo, hi, *, size=(640, 480), distance: float = 0.6, seed: int = 0, noise: bool = True,
-                   config=None, pcfg=None) -> dict:
+                   config=None, pcfg=None, reach=None) -> dict:
     """The robot chooses its depth views (:mod:`voxgrasp.perception.next_view`) until the top grasp's contacts are seen.
 
     Candidates: 12 azimuths x elevations 50° and 20° around the region's centre at ``distance``; the
@@ -233,6 +233,13 @@ def next_view_loop(scene_xml: str, lo, hi, *, size=(640, 480), distance: float =
         ``views_used``, ``chosen`` (azimuth, elevation) per view, ``steps`` (per view: points, unknown
         fraction, feasible grasps, whether the top grasp's contacts were seen, the next view's gain),
         ``contacts_seen``, and ``result`` (the last :class:`~voxgrasp.core.planner.PlanResult`, not JSON).
+
+    With ``reach`` (a function of the wanted ``world2cam`` list returning
+    :class:`~voxgrasp.eval.robot_camera.ReachedView` objects, e.g. :func:`voxgrasp.eval.robot_camera.reach_views`
+    bound to the robot and the object's place), the candidates are the views the robot can take, each
+    rendered and fused at the camera pose of its forward kinematics; ``robot_views`` reports the chosen
+    ones' base poses and how far each came from the wanted view, ``candidates_reachable`` how many of the
+    24 the robot can take.
     """
     from voxgrasp.core.planner import PlanConfig, plan
     from voxgrasp.core.search import SearchConfig
@@ -253,6 +260,14 @@ def next_view_loop(scene_xml: str, lo, hi, *, size=(640, 480), distance: float =
     for el in (50.0, 20.0):
         poses += ring_poses(target, n=12, distance=distance, elevations_deg=(el,), start_deg=20.0 + 7.0 * seed)
         labels += [(round((20.0 + 7.0 * seed + 30.0 * k) % 360, 1), el) for k in range(12)]
+    reached = None
+    if reach is not None:
+        every = list(reach(poses))
+        keep = [i for i, r in enumerate(every) if r.reachable]
+        reached, labels = [every[i] for i in keep], [labels[i] for i in keep]
+        poses = [r.world2cam for r in reached]
+        if not poses:
+            raise VoxgraspError("the robot can take none of the candidate views")
     cams = [Camera(fx=intr.fy, fy=intr.fy, cx=w / 2 - 0.5, cy=h / 2 - 0.5, width=w, height=h, cam2world=np.linalg.inv(T)) for T in poses]
     rng = np.random.default_rng(seed)
     sensor = DepthNoise()
@@ -287,13 +302,32 @@ def next_view_loop(scene_xml: str, lo, hi, *, size=(640, 480), distance: float =
                 break
             chosen.append(rest[int(np.argmax(gains))])
             step["next_gain"] = int(gains.max())
-    return {"views_used": len(views), "chosen": [labels[c] for c in chosen], "steps": steps,
-            "contacts_seen": steps[-1]["top_contacts_seen"], "seconds": time.perf_counter() - t0, "result": res}
+    out = {"views_used": len(views), "chosen": [labels[c] for c in chosen], "steps": steps,
+           "contacts_seen": steps[-1]["top_contacts_seen"], "seconds": time.perf_counter() - t0, "result": res}
+    if reached is not None:
+        out["camera_poses"] = "forward kinematics of the robot's IK solutions (base pose and arm joints)"
+        out["candidates_reachable"] = len(reached)
+        out["robot_views"] = [reached[c].to_dict() for c in chosen]
+    return out
+
+
+def robot_reach():
+    """:func:`voxgrasp.eval.robot_camera.reach_views` for the Katana on its base in the shipped room, the object
+    where the pick puts it (on the desk at (4.1, 2.5)), base poses checked against the room's map."""
+    from functools import partial
+
+    from voxgrasp.eval.robot_camera import reach_views
+    from voxgrasp.robot.base_motion import EXAMPLE_ROOM_OBJECT, BaseConfig, example_room_path, read_map
+    from voxgrasp.robot.search import object_pose
+
+    return partial(reach_views, obj2world=object_pose(*EXAMPLE_ROOM_OBJECT), grid=read_map(example_room_path()),
+                   footprint=BaseConfig().footprint())
 
 
 def next_view_figures(*, box_size=(0.06, 0.09, 0.10), size=(640, 480), distance: float = 0.6, seed: int = 0,
-                      noise: bool = True, config=None) -> dict:
-    """:func:`next_view_loop` on a box; the final plan against the plan on the true box, both judged on it."""
+                      noise: bool = True, config=None, robot: bool = False) -> dict:
+    """:func:`next_view_loop` on a box; the final plan against the plan on the true box, both judged on it.
+    ``robot``: only the views the Katana on its base can take, each at its forward kinematics (:func:`robot_reach`)."""
     from voxgrasp.perception.acquisition.pipeline import compare_best
     from voxgrasp.sim.camera import desk_scene_xml
 
@@ -302,7 +336,7 @@ def next_view_figures(*, box_size=(0.06, 0.09, 0.10), size=(640, 480), distance:
     lo = [-bs[0] / 2 - 0.02, -bs[1] / 2 - 0.02, 0.004]
     hi = [bs[0] / 2 + 0.02, bs[1] / 2 + 0.02, bs[2] + 0.02]
     out = next_view_loop(desk_scene_xml(box_size=bs, desk_size=2.0), lo, hi, size=size, distance=distance, seed=seed, noise=noise,
-                         config=config, pcfg=pcfg)
+                         config=config, pcfg=pcfg, reach=robot_reach() if robot else None)
     res = out.pop("result")
     out["plan"] = ({**compare_best(res, truth), "feasible": res.n_feasible, "judged": judge_on_box(bs, res, pcfg)}
                    if res is not None and res.grasps else {"feasible": 0})
