@@ -53,6 +53,17 @@ def run(parts: list[str], repeat: int = 1, ycb_every: int = 3, ycb_seeds=(0, 3))
         from voxgrasp.eval.perception_loop import next_view_figures
 
         out["next_best_view"] = [{"seed": s, **next_view_figures(seed=s)} for s in range(5)]
+    if "nbv_robot" in parts:  # only the views the Katana on its base can take, each at its FK pose
+        from voxgrasp.eval.perception_loop import next_view_figures
+
+        out["next_best_view_robot"] = [{"seed": s, **next_view_figures(seed=s, robot=True)} for s in range(5)]
+    if "ycb_robot" in parts:
+        from voxgrasp.eval.perception_loop import ycb_next_view_figures
+        from voxgrasp.eval.ycb import graspable_names
+
+        names = graspable_names()[::ycb_every]
+        out["ycb_next_best_view_robot"] = {"objects": list(names), "every": ycb_every,
+                                           "rows": [r for s in ycb_seeds for r in ycb_next_view_figures(names, seed=s, robot=True)]}
     if "ycb" in parts:
         from voxgrasp.eval.perception_loop import ycb_next_view_figures
         from voxgrasp.eval.ycb import graspable_names

@@ -212,3 +212,24 @@ def test_a_real_evaluation_reports_planned_gaps_at_least_the_clearances():
 def _box_mesh():
     m = trimesh.creation.box((0.06, 0.04, 0.05))
     return np.asarray(m.vertices), np.asarray(m.faces)
+
+
+def test_settled_poses_take_one_pose_seed_per_cloud_seed(tmp_path, monkeypatch):
+    import voxgrasp.cli.evaluate as cli_eval
+
+    seen = []
+    real = cli_eval._eval_objects
+
+    def recording(spec, limit, progress, pose="lowest", hand=None, pose_seed=0):
+        seen.append((pose, pose_seed))
+        return real(spec, limit, progress, pose="lowest", hand=hand, pose_seed=pose_seed)  # (the box needs no settling)
+
+    monkeypatch.setattr(cli_eval, "_eval_objects", recording)
+    assert main(["evaluate", "box", "--pose", "settled", "--pose-seed", "3", "--seed", "100", "--seeds", "2", "--top", "1",
+                 "--out", str(tmp_path)]) == 0
+    assert seen == [("settled", 3), ("settled", 4)]
+    rep = json.loads((tmp_path / "evaluate-paper.json").read_text())
+    assert rep["summary"]["seeds"] == [100, 101] and len(rep["summary"]["untakeable_per_seed"]) == 2
+    seen.clear()
+    assert main(["evaluate", "box", "--seeds", "2", "--top", "1", "--out", str(tmp_path / "b")]) == 0
+    assert seen == [("holdable", 0)]  # other poses do not depend on the seed: placed once

@@ -344,10 +344,12 @@ def next_view_figures(*, box_size=(0.06, 0.09, 0.10), size=(640, 480), distance:
     return out
 
 
-def ycb_next_view_figures(names, *, seed: int = 0, size=(640, 480), distance: float = 0.6, n_points: int = 10_000) -> list[dict]:
+def ycb_next_view_figures(names, *, seed: int = 0, size=(640, 480), distance: float = 0.6, n_points: int = 10_000,
+                          robot: bool = False) -> list[dict]:
     """YCB objects in their resting pose: the grasp planned on the robot's own views (:func:`next_view_loop`)
     beside the grasp planned on the sampled full cloud (everything but the underside, no noise), both
-    judged on the true mesh (:class:`voxgrasp.sim.judge.Judge`, default trial)."""
+    judged on the true mesh (:class:`voxgrasp.sim.judge.Judge`, default trial).  ``robot``: only views the
+    Katana on its base can take, each at its forward kinematics (:func:`robot_reach`)."""
     import trimesh
 
     from voxgrasp.core.planner import PlanConfig, plan
@@ -373,13 +375,13 @@ def ycb_next_view_figures(names, *, seed: int = 0, size=(640, 480), distance: fl
             lo[2] = 0.004
             try:
                 out = next_view_loop(desk_scene_xml(mesh_file=stl, desk_size=2.0), lo, hi, size=size, distance=distance,
-                                     seed=seed, pcfg=pcfg)
+                                     seed=seed, pcfg=pcfg, reach=robot_reach() if robot else None)
             except VoxgraspError as exc:
                 row.update({"error": str(exc), "views_top1": False})
                 rows.append(row)
                 continue
         res = out.pop("result")
-        row.update({k: out[k] for k in ("views_used", "contacts_seen", "seconds")})
+        row.update({k: out[k] for k in ("views_used", "contacts_seen", "seconds", "candidates_reachable") if k in out})
         row["views_top1"] = bool(res.grasps) and judge.trial(res.grasps[0].hand2obj, res.grasps[0].width,
                                                             res.grasps[0].clearance).reason == "success"
         if res.grasps:
