@@ -209,3 +209,12 @@ def test_the_harness_gives_the_strict_judge_the_published_mass(low_box):
     assert isinstance(make_judge(obj, EvalConfig()), Judge)
     with pytest.raises(VoxgraspError, match="judge"):
         EvalConfig(judge="lenient")
+
+
+def test_the_holdable_mass_bound_is_necessary(low_box):
+    cfg = StrictConfig(frictions=(0.5,))
+    limit = cfg.max_holdable_mass()
+    # 2 mu F / (g + peak vertical acceleration): the vertical shake's A (2 pi f)^2 exceeds the lift's h pi^2 / (2 t^2)
+    assert limit == pytest.approx(2 * 0.5 * 10.0 / (9.81 + 0.015 * (4 * np.pi) ** 2))
+    # a box 10 % heavier than the bound fails however well it is held (the centred grasp of the default sweep)
+    assert not StrictJudge(low_box, config=cfg, mass=1.1 * limit).trial(side_grasp(-0.005, 0.025), 0.030).success

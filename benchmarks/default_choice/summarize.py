@@ -32,11 +32,13 @@ def row(path: Path) -> list[str]:
     untake = (f"{sum(map(len, per_seed))} over {len(per_seed)} seeds" if per_seed else str(len(s.get("untakeable", []))))
     return [path.stem, str(s["objects"]), s["noise"], ", ".join(map(str, seeds)), ", ".join(s.get("resting_pose", [])), s["judge"],
             _pct(v["top1_success"]) + _range(v, "top1"), _pct(v["topk_mean"]) + _range(v, "topk"),
-            _pct(v.get("top1_takeable")), _pct(v.get("topk_takeable")), _pct(r["top1_success"]), _pct(t["top1_success"]), untake, gaps]
+            _pct(v.get("top1_takeable")), _pct(v.get("topk_takeable")), _pct(v.get("top1_holdable")),
+            _pct(r["top1_success"]), _pct(t["top1_success"]), untake, ", ".join(s.get("beyond_gripper_force", [])) or "–", gaps]
 
 
 HEADER = ["file", "objects", "noise", "seeds", "poses", "judge", "voxgrasp top-1", "voxgrasp top-5 mean", "top-1 (takeable)",
-          "top-5 (takeable)", "random top-1", "top-down top-1", "untakeable poses", "planned poses under desk / surface clearance"]
+          "top-5 (takeable)", "top-1 (takeable, holdable)", "random top-1", "top-down top-1", "untakeable poses",
+          "too heavy for the gripper", "planned poses under desk / surface clearance"]
 
 
 def table(folder: Path) -> str:

@@ -253,6 +253,13 @@ def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(),
     untakeable = [o.name for o in objects if not getattr(o, "takeable", True)]
     summary["untakeable"] = untakeable  # no jaw can take them as they rest: kept, and counted as misses
     takeable_rows = [r for r in rows if r["object"] not in set(untakeable)]
+    beyond: list[str] = []
+    if config.judge == "strict":  # too heavy for the gripper's force at the lowest friction, whatever the grasp
+        limit = config.strict.max_holdable_mass()
+        beyond = [r["object"] for r in rows if max(r.get("mass_kg") or [0.0]) > limit]
+        summary["max_holdable_mass_kg"] = round(limit, 4)
+        summary["beyond_gripper_force"] = beyond
+    able_rows = [r for r in takeable_rows if r["object"] not in set(beyond)]
     for m in methods:
         summary[m] = {
             "top1_success": float(np.mean([r[m]["top1"] for r in rows])) if rows else 0.0,
@@ -261,6 +268,9 @@ def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(),
         if untakeable:  # the same rates over the objects a jaw can take
             summary[m]["top1_takeable"] = float(np.mean([r[m]["top1"] for r in takeable_rows])) if takeable_rows else 0.0
             summary[m]["topk_takeable"] = float(np.mean([r[m]["topk_rate"] for r in takeable_rows])) if takeable_rows else 0.0
+        if beyond:  # and over those the gripper can also hold up (the judge's own force, friction and shake)
+            summary[m]["top1_holdable"] = float(np.mean([r[m]["top1"] for r in able_rows])) if able_rows else 0.0
+            summary[m]["topk_holdable"] = float(np.mean([r[m]["topk_rate"] for r in able_rows])) if able_rows else 0.0
     fails: dict[str, int] = {}
     for r in rows:
         for k, v in r["voxgrasp"]["failures"].items():
@@ -320,15 +330,22 @@ def combine_seeds(reports: Sequence[dict]) -> dict:
         tk = [rep["summary"][m]["topk_mean"] for rep in reports]
         summary[m] = {"top1_success": float(np.mean(t1)), "top1_min": min(t1), "top1_max": max(t1), "top1_per_seed": t1,
                       "topk_mean": float(np.mean(tk)), "topk_min": min(tk), "topk_max": max(tk), "topk_per_seed": tk}
-        if "top1_takeable" in first[m]:
-            summary[m]["top1_takeable"] = float(np.mean([rep["summary"][m]["top1_takeable"] for rep in reports]))
-            summary[m]["topk_takeable"] = float(np.mean([rep["summary"][m]["topk_takeable"] for rep in reports]))
+        for k, overall in (("top1", "top1_success"), ("topk", "topk_mean")):
+            # a seed without such objects: its rate over all objects, resp. over the takeable ones
+            take = [q.get(f"{k}_takeable", q[overall]) for q in (rep["summary"][m] for rep in reports)]
+            hold = [q.get(f"{k}_holdable", t) for q, t in zip((rep["summary"][m] for rep in reports), take)]
+            if any(f"{k}_takeable" in rep["summary"][m] for rep in reports):
+                summary[m][f"{k}_takeable"] = float(np.mean(take))
+            if any(f"{k}_holdable" in rep["summary"][m] for rep in reports):
+                summary[m][f"{k}_holdable"] = float(np.mean(hold))
     fails: dict[str, int] = {}
     for rep in reports:
         for k, v in rep["summary"]["voxgrasp_failures"].items():
             fails[k] = fails.get(k, 0) + v
     summary["voxgrasp_failures"] = fails
     summary["voxgrasp_top1_failures"] = _top1_failures([r for rep in reports for r in rep["rows"]])
+    if any("beyond_gripper_force" in rep["summary"] for rep in reports):
+        summary["beyond_gripper_force"] = sorted({n for rep in reports for n in rep["summary"].get("beyond_gripper_force", [])})
     summary["untakeable_per_seed"] = [rep["summary"].get("untakeable", []) for rep in reports]
     summary["untakeable"] = sorted({n for rep in reports for n in rep["summary"].get("untakeable", [])})
     gaps = [rep["summary"]["planned_gaps"] for rep in reports if "planned_gaps" in rep["summary"]]
@@ -391,12 +408,21 @@ def _env_note(s: dict) -> list[str]:
 
 
 def _takeable_lines(s: dict, methods: list) -> list[str]:
-    """The rates without the objects no jaw can take (when there are any)."""
-    if not s.get("untakeable"):
-        return []
-    return ["", f"Without the {len(s['untakeable'])} objects no jaw can take as they rest:", "",
-            "| method | top-1 success | top-K mean success |", "|---|---:|---:|"] + [
-        f"| {m} | {100 * s[m]['top1_takeable']:.1f} % | {100 * s[m]['topk_takeable']:.1f} % |" for m in methods if "top1_takeable" in s[m]]
+    """The rates without the objects no jaw can take (when there are any), and without those too heavy for the
+    gripper's force too."""
+    out = []
+    if s.get("untakeable"):
+        out += ["", f"Without the {len(s['untakeable'])} objects no jaw can take as they rest:", "",
+                "| method | top-1 success | top-K mean success |", "|---|---:|---:|"] + [
+            f"| {m} | {100 * s[m]['top1_takeable']:.1f} % | {100 * s[m]['topk_takeable']:.1f} % |" for m in methods if "top1_takeable" in s[m]]
+    if s.get("beyond_gripper_force"):
+        limit = s.get("max_holdable_mass_kg")
+        out += ["", f"Without {'those and ' if s.get('untakeable') else ''}the {len(s['beyond_gripper_force'])} object(s) heavier than any grasp can hold with the judge's "
+                f"force at its lowest friction ({'%.3f kg' % limit if limit else 'StrictConfig.max_holdable_mass'}): "
+                f"{', '.join(s['beyond_gripper_force'])}", "",
+                "| method | top-1 success | top-K mean success |", "|---|---:|---:|"] + [
+            f"| {m} | {100 * s[m]['top1_holdable']:.1f} % | {100 * s[m]['topk_holdable']:.1f} % |" for m in methods if "top1_holdable" in s[m]]
+    return out
 
 
 def _judge_note(s: dict) -> str:

@@ -152,6 +152,15 @@ class StrictConfig:
     torsional_friction: float = 0.005
     timestep: float = 0.002
 
+    def max_holdable_mass(self) -> float:
+        """The heaviest object any grasp can hold in every condition, kg: two pads pressing with the gripper's
+        force and the lowest friction hold at most ``2 μ_min F`` along the pads, against gravity plus the peak
+        vertical acceleration of the lift (half a cosine) and of the vertical shake (a necessary condition: a
+        heavier object slips in some condition whatever the grasp; torques make the real limit lower)."""
+        lift = np.pi**2 * self.lift_height / (2 * self.lift_time**2)
+        shake = (2 * np.pi * self.shake_frequency) ** 2 * self.shake_amplitude
+        return 2 * min(self.frictions) * self.gripper.squeeze_force / (9.81 + max(lift, shake))
+
     def __post_init__(self) -> None:
         if not self.frictions or not all(f > 0 for f in self.frictions):
             raise VoxgraspError("the strict judge needs at least one positive friction coefficient")
