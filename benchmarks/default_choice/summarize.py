@@ -21,9 +21,35 @@ def _range(q: dict, key: str) -> str:
     return "" if lo is None else f" [{100 * lo:.1f}–{100 * hi:.1f}]"
 
 
+def _holdable(rep: dict) -> tuple[float | None, list[str]]:
+    """voxgrasp's top-1 over the objects a jaw can take and the gripper can hold up, and the objects too heavy
+    (``StrictConfig.max_holdable_mass`` of the file's own judge settings; recomputed for files written before
+    ``evaluate`` reported it)."""
+    s = rep["summary"]
+    if s.get("judge") != "strict":
+        return None, []
+    if "beyond_gripper_force" in s:
+        return s["voxgrasp"].get("top1_holdable", s["voxgrasp"].get("top1_takeable", s["voxgrasp"]["top1_success"])), s["beyond_gripper_force"]
+    from voxgrasp.sim.strict import Gripper, StrictConfig
+
+    sj = s["strict_judge"]
+    limit = StrictConfig(frictions=tuple(sj["frictions"]),
+                         gripper=Gripper(sj["squeeze_force_n"], sj["close_speed_m_s"], sj["gripper_source"])).max_holdable_mass()
+    runs = rep.get("runs", [rep])
+    rates, beyond = [], set()
+    for run in runs:
+        skip = set(run["summary"].get("untakeable", []))
+        heavy = {r["object"] for r in run["rows"] if max(r.get("mass_kg") or [0.0]) > limit}
+        beyond |= heavy
+        kept = [r for r in run["rows"] if r["object"] not in skip | heavy]
+        rates.append(sum(r["voxgrasp"]["top1"] for r in kept) / max(1, len(kept)))
+    return sum(rates) / len(rates), sorted(beyond)
+
+
 def row(path: Path) -> list[str]:
     rep = json.loads(path.read_text(encoding="utf-8"))
     s = rep["summary"]
+    holdable, beyond = _holdable(rep)
     v, r, t = s["voxgrasp"], s["random"], s["topdown"]
     seeds = s.get("seeds", [s.get("seed", 0)])
     g = s.get("planned_gaps") or {}
@@ -32,8 +58,8 @@ def row(path: Path) -> list[str]:
     untake = (f"{sum(map(len, per_seed))} over {len(per_seed)} seeds" if per_seed else str(len(s.get("untakeable", []))))
     return [path.stem, str(s["objects"]), s["noise"], ", ".join(map(str, seeds)), ", ".join(s.get("resting_pose", [])), s["judge"],
             _pct(v["top1_success"]) + _range(v, "top1"), _pct(v["topk_mean"]) + _range(v, "topk"),
-            _pct(v.get("top1_takeable")), _pct(v.get("topk_takeable")), _pct(v.get("top1_holdable")),
-            _pct(r["top1_success"]), _pct(t["top1_success"]), untake, ", ".join(s.get("beyond_gripper_force", [])) or "–", gaps]
+            _pct(v.get("top1_takeable")), _pct(v.get("topk_takeable")), _pct(holdable),
+            _pct(r["top1_success"]), _pct(t["top1_success"]), untake, ", ".join(beyond) or "–", gaps]
 
 
 HEADER = ["file", "objects", "noise", "seeds", "poses", "judge", "voxgrasp top-1", "voxgrasp top-5 mean", "top-1 (takeable)",
