@@ -35,6 +35,14 @@ def test_results_page_is_current():
     assert r.returncode == 0, r.stderr + r.stdout
 
 
+def test_the_strict_judge_pages_are_current():
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src"), str(ROOT), env.get("PYTHONPATH", "")])
+    r = subprocess.run([sys.executable, "-m", "benchmarks.default_choice.summarize", "--check", "docs/evaluation/strict",
+                        "docs/evaluation/default-choice"], cwd=ROOT, env=env, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr + r.stdout
+
+
 def test_every_configuration_key_is_on_the_page():
     """Every field of every table reached from the defaults appears as a row, so a new key cannot go
     undocumented (the check above then fails until the page is regenerated)."""

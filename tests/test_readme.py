@@ -55,7 +55,7 @@ def test_the_first_python_example_is_the_plan_call():
     assert PYTHON[0][1].splitlines()[0:3] == [
         "import voxgrasp as vg",
         'cloud = vg.make_object("box", seed=0, shape_error=vg.PAPER_SHAPE_ERROR)',
-        "result = vg.plan(cloud, vg.PlanConfig(), top=5)",
+        'result = vg.plan(cloud, vg.load_config("default"), top=5)',  # what `voxgrasp plan` uses
     ]
 
 
@@ -108,10 +108,12 @@ def _results_section() -> str:
 
 
 def test_results_figures_come_from_the_committed_files():
-    """Every percentage of the README's results table is in docs/evaluation/results.md; every speed figure
-    (ms, trials per second) is in docs/bench.md."""
+    """Every percentage of the README's results table is in a generated results page (docs/evaluation/results.md,
+    docs/evaluation/strict/README.md, docs/evaluation/default-choice/README.md); every speed figure (ms, trials
+    per second) is in docs/bench.md."""
     section = _results_section()
-    results = (ROOT / "docs" / "evaluation" / "results.md").read_text(encoding="utf-8")
+    results = "\n".join((ROOT / "docs" / "evaluation" / page).read_text(encoding="utf-8")
+                        for page in ("results.md", "strict/README.md", "default-choice/README.md"))
     bench = (ROOT / "docs" / "bench.md").read_text(encoding="utf-8")
     table = [line for line in section.splitlines() if line.startswith("| ") and "%" in line]
     assert table

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 
@@ -77,14 +78,24 @@ def table(folder: Path) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.default_choice.summarize")
     ap.add_argument("folders", nargs="+", type=Path)
+    ap.add_argument("--check", action="store_true", help="exit 1 when a folder's README.md is not current")
     args = ap.parse_args(argv)
+    stale = []
     for folder in args.folders:
         notes = folder / "notes.md"
         head = notes.read_text(encoding="utf-8").rstrip() + "\n\n" if notes.exists() else ""
-        (folder / "README.md").write_text(head + "## Results (generated from the JSON files here)\n\n" + table(folder)
-                                          + "\nRegenerate: `python -m benchmarks.default_choice.summarize " + str(folder) + "`\n",
-                                          encoding="utf-8")
+        text = (head + "## Results (generated from the JSON files here)\n\n" + table(folder)
+                + "\nRegenerate: `python -m benchmarks.default_choice.summarize " + folder.as_posix() + "`\n")
+        if args.check:
+            page = folder / "README.md"
+            if not page.exists() or page.read_text(encoding="utf-8") != text:
+                stale.append(str(page))
+            continue
+        (folder / "README.md").write_text(text, encoding="utf-8")
         print(f"wrote {folder / 'README.md'}")
+    if stale:
+        print("not current: " + ", ".join(stale), file=sys.stderr)
+        return 1
     return 0
 
 
