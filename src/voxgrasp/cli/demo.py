@@ -15,7 +15,8 @@ __all__ = ["add_parser", "cmd_demo"]
 
 def cmd_demo(args) -> int:
     """The ``demo`` command: its six files go into --out together or not at all."""
-    from voxgrasp.core.planner import PlanConfig, plan
+    from voxgrasp.core.config import load_config
+    from voxgrasp.core.planner import plan
     from voxgrasp.core.voxel_model import save_voxel_model
     from voxgrasp.perception.objects import make_object
     from voxgrasp.perception.shape_error import PAPER_SHAPE_ERROR
@@ -27,9 +28,10 @@ def cmd_demo(args) -> int:
     outs = outputs(args, [("--out", "out", (), True)])
     with outs:
         cloud = make_object("box", seed=args.seed, shape_error=PAPER_SHAPE_ERROR)
-        # the Katana on its mobile base in the shipped room: start by the door, the box on the desk
-        config = PlanConfig(stages=(RobotSearchConfig(name="katana-mobile", map=example_room_path(), start=EXAMPLE_ROOM_START,
-                                                      object_pose=EXAMPLE_ROOM_OBJECT),))
+        # the default configuration (as `voxgrasp plan`), with the Katana on its mobile base in the shipped room:
+        # start by the door, the box on the desk
+        config = load_config(None).with_stage(RobotSearchConfig(name="katana-mobile", map=example_room_path(),
+                                                                start=EXAMPLE_ROOM_START, object_pose=EXAMPLE_ROOM_OBJECT))
         result = plan(cloud, config, top=10)
         if not result.grasps:  # pragma: no cover - the built-in box always has grasps
             raise VoxgraspError(result.why_none())
