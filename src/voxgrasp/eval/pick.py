@@ -499,7 +499,8 @@ def evaluate_picks(objects, placements: int = 3, seed: int = 0, cfg: PickConfig 
     summary["all"]["success_rate"] = summary["all"]["success"] / max(1, summary["all"]["picks"])
     summary["all"]["max_reached_vs_requested"] = {"position_m": max((d["position_m"] for d in done), default=None),
                                                   "angle_rad": max((d["angle_rad"] for d in done), default=None)}
-    return {"seed": seed, "placements": placements, "map": map_path, "configuration": cfg.plan.to_dict(),
+    return {"seed": seed, "placements": placements, "map": cfg.map or "the shipped room (voxgrasp/data/maps/room.yaml)",
+            "configuration": cfg.plan.to_dict(),
             "rows": rows, "summary": summary}
 
 
