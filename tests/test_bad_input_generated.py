@@ -423,7 +423,8 @@ COMMANDS = ["plan", "voxelize", "segment", "render-scene", "object", "objects", 
 TOKENS = st.sampled_from(["--out", "--voxel", "nan", "-1", "--seed", "--top", "0", "--views", "--json", "--object", "box",
                           "--depth", "--camera", "--step", "1e308", "--limit", "--seeds", "--workers", "--timeout", "-x", "--",
                           "--thickness", "--n-points", "--engine", "ray", "local", "--address", "::", "--units", "km",
-                          "--mesh-points", "--pad-shifts", "-2,0,0", "--f3", "--size", "0,0", "--stride"])
+                          "--mesh-points", "--pad-shifts", "-2,0,0", "--f3", "--size", "0,0", "--stride", "--pick", "1",
+                          "--config", "default", "paper", "--pose", "settled", "--pose-seed"])
 
 
 @settings(SETTINGS, max_examples=120)
