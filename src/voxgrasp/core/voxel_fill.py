@@ -19,6 +19,16 @@ import numpy as np
 __all__ = ["close_cube", "outside_of", "grow_within"]
 
 
+@numba.njit(cache=True, inline="always")
+def _at(grid, axis, i, j, k, t):
+    """``grid`` at index ``t`` along ``axis``, the other two indices those of (i, j, k)."""
+    if axis == 0:
+        return grid[t, j, k]
+    if axis == 1:
+        return grid[i, t, k]
+    return grid[i, j, t]
+
+
 @numba.njit(cache=True)
 def _run_filter(grid, axis, radius, take_max):
     """Max (dilation) or min (erosion) over ``radius`` cells each way along ``axis``; beyond the grid is False."""
@@ -31,30 +41,12 @@ def _run_filter(grid, axis, radius, take_max):
                 c = i if axis == 0 else (j if axis == 1 else k)
                 lo = c - radius
                 hi = c + radius
-                if take_max:
-                    val = False
-                    for t in range(max(lo, 0), min(hi, n_axis - 1) + 1):
-                        if axis == 0:
-                            val = grid[t, j, k]
-                        elif axis == 1:
-                            val = grid[i, t, k]
-                        else:
-                            val = grid[i, j, t]
-                        if val:
-                            break
-                else:
-                    val = lo >= 0 and hi <= n_axis - 1
-                    if val:
-                        for t in range(lo, hi + 1):
-                            if axis == 0:
-                                ok = grid[t, j, k]
-                            elif axis == 1:
-                                ok = grid[i, t, k]
-                            else:
-                                ok = grid[i, j, t]
-                            if not ok:
-                                val = False
-                                break
+                # dilation: any cell within the run (beyond the grid: False); erosion: every cell, the run inside the grid
+                val = not take_max and lo >= 0 and hi <= n_axis - 1
+                for t in range(max(lo, 0), min(hi, n_axis - 1) + 1):
+                    if _at(grid, axis, i, j, k, t) == take_max:
+                        val = take_max
+                        break
                 out[i, j, k] = val
     return out
 
