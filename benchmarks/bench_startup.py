@@ -65,6 +65,7 @@ def bench_startup(repeat: int, *, tmp: str | os.PathLike) -> str:
     """Table: a fresh ``voxgrasp plan --object box`` process and a bare ``import voxgrasp``, median wall time."""
     target = 0.6
     plan_t = process_times(_voxgrasp_command() + PLAN_BOX, repeat, cwd=tmp)
+    paper_t = process_times(_voxgrasp_command() + PLAN_BOX + ["--config", "paper"], repeat, cwd=tmp)
     import_t = process_times([sys.executable, "-c", "import voxgrasp"], repeat, cwd=tmp)
     bare_t = process_times([sys.executable, "-c", "pass"], repeat, cwd=tmp)
     numpy_t = process_times([sys.executable, "-c", "import numpy"], repeat, cwd=tmp)
@@ -76,14 +77,16 @@ def bench_startup(repeat: int, *, tmp: str | os.PathLike) -> str:
     wall = float(np.median(plan_t[:, 0]))
     rows = [
         row("`voxgrasp plan --object box` (warm numba cache)", plan_t, f"≤ {target:g} s wall: {'met' if wall <= target else 'NOT met'}"),
+        row("`voxgrasp plan --object box --config paper`", paper_t, "–"),
         row("`python -c 'import voxgrasp'`", import_t, "–"),
         row("`python -c 'import numpy'` (for scale)", numpy_t, "–"),
         row("`python -c 'pass'` (the interpreter alone)", bare_t, "–"),
     ]
     header = ["fresh process", "median wall s", "wall range s", "median CPU s (user + sys)", "target (issue 26: warm process)"]
     out = ["| " + " | ".join(header) + " |", "|---|---:|---:|---:|---:|"] + ["| " + " | ".join(r) + " |" for r in rows]
-    return (f"Median of {max(1, repeat)} fresh processes after one warm-up run; the planning configuration is the default "
-            "(5 mm voxels, 10° steps, F1 + F2, no robot, no model trial).\n\n" + "\n".join(out) + "\n\n"
+    return (f"Median of {max(1, repeat)} fresh processes after one warm-up run; the planning configuration is the preset "
+            "`default` (what `voxgrasp plan` uses: three pad positions, the 2 mm surface clearance, no robot, no model trial), "
+            "and beside it the paper's method.\n\n" + "\n".join(out) + "\n\n"
             + import_profile(_voxgrasp_command() + PLAN_BOX, cwd=tmp))
 
 
