@@ -64,6 +64,16 @@ def run(parts: list[str], repeat: int = 1, ycb_every: int = 3, ycb_seeds=(0, 3))
         names = graspable_names()[::ycb_every]
         out["ycb_next_best_view_robot"] = {"objects": list(names), "every": ycb_every,
                                            "rows": [r for s in ycb_seeds for r in ycb_next_view_figures(names, seed=s, robot=True)]}
+    if "strict_views" in parts:  # the robot's reachable views, 1/2/4/8, against the full cloud, the strict judge
+        from voxgrasp.eval.heldout import heldout_names
+        from voxgrasp.eval.perception_loop import strict_view_count_figures
+        from voxgrasp.eval.ycb import graspable_names
+
+        names = graspable_names()[::ycb_every]
+        out["strict_view_counts"] = {
+            "tuning": {"objects": list(names), "every": ycb_every, "seed": 0, "rows": strict_view_count_figures(names, seed=0)},
+            "heldout": {"objects": list(heldout_names()), "seed": 100,
+                        "rows": strict_view_count_figures([f"heldout:{n}" for n in heldout_names()], seed=100)}}
     if "ycb" in parts:
         from voxgrasp.eval.perception_loop import ycb_next_view_figures
         from voxgrasp.eval.ycb import graspable_names

@@ -54,3 +54,13 @@ def test_the_next_view_loop_takes_only_views_the_robot_reaches():
     out = next_view_figures(seed=0, robot=True)
     assert 1 <= out["views_used"] == len(out["robot_views"]) <= out["candidates_reachable"] <= 24
     assert all(v["reachable"] and v["position_error_m"] <= 0.03 for v in out["robot_views"])
+
+
+def test_strict_view_counts_report_the_full_cloud_and_each_view_count():
+    from voxgrasp.eval.perception_loop import strict_view_count_figures
+    from voxgrasp.sim.strict import STRICT_FAIL_REASONS
+
+    (row,) = strict_view_count_figures(["005_tomato_soup_can"], view_counts=(1, 2), seed=0)
+    assert row["object"] == "005_tomato_soup_can" and 2 <= row["views_reachable"] <= 8
+    known = set(STRICT_FAIL_REASONS) | {"no_grasp"}
+    assert row["full_cloud"] in known and row["views_1"] in known and row["views_2"] in known

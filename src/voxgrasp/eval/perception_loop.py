@@ -27,7 +27,7 @@ import numpy as np
 
 from voxgrasp.core.errors import VoxgraspError
 
-__all__ = ["depth_figures", "judge_on_box", "next_view_figures", "next_view_loop", "robot_reach", "ycb_next_view_figures", "ycb_view_count_figures", "ring_poses", "views_to_folder", "white_object_figures"]
+__all__ = ["depth_figures", "judge_on_box", "next_view_figures", "next_view_loop", "robot_reach", "strict_view_count_figures", "ycb_next_view_figures", "ycb_view_count_figures", "ring_poses", "views_to_folder", "white_object_figures"]
 
 
 def ring_poses(target, *, n: int, distance: float, elevations_deg=(35.0,), start_deg: float = 0.0) -> list[np.ndarray]:
@@ -444,5 +444,93 @@ def ycb_view_count_figures(names, *, view_counts=(1, 2, 4, 8), seed: int = 0, si
                                                                    res.grasps[0].clearance).reason == "success"
             except VoxgraspError:
                 row[f"top1_{n}"] = False
+        rows.append(row)
+    return rows
+
+
+def strict_view_count_figures(names, *, view_counts=(1, 2, 4, 8), seed: int = 0, size=(640, 480), distance: float = 0.6,
+                              elevation_deg: float = 20.0, robot: bool = True, n_points: int = 10_000) -> list[dict]:
+    """The grasp planned on the robot's own depth views against the grasp planned on the sampled cloud, both
+    judged by the strict judge on the true mesh (issue 25, item 5).
+
+    Each object (a YCB name or ``heldout:NAME``, in its ``holdable`` pose) is seen from a ring of 8 noisy depth
+    views at ``elevation_deg`` (first ``n`` in the order 0°, 180°, 90°, 270°, ...); with ``robot`` only the
+    views the Katana on its base reaches, each rendered at its forward-kinematics pose (:func:`robot_reach`).
+    For each view count the views are fused (TSDF on the planner's lattice), the unseen rest completed, and
+    the ``default`` preset plans on the model (desk at z = 0); the full-cloud plan uses ``n_points`` samples of
+    the true surface without the underside and with the paper's shape error.  Judge:
+    :class:`voxgrasp.sim.strict.StrictJudge` with the object's published mass (YCB) or the mass sweep.
+    """
+    import dataclasses
+
+    import trimesh
+
+    from voxgrasp.core.config import load_config
+    from voxgrasp.core.planner import plan
+    from voxgrasp.core.voxel_model import VoxelConfig
+    from voxgrasp.eval.masses import ycb_mass
+    from voxgrasp.eval.ycb import load_ycb, observed_cloud
+    from voxgrasp.perception.depth import Camera, View
+    from voxgrasp.perception.fusion import DepthNoise, FusionConfig, fuse_depth_views, noisy_depth
+    from voxgrasp.perception.partial_view import partial_view_model
+    from voxgrasp.perception.shape_error import PAPER_SHAPE_ERROR
+    from voxgrasp.sim.camera import Intrinsics, SceneRenderer, desk_scene_xml
+    from voxgrasp.sim.strict import StrictJudge
+
+    base = load_config(None)
+    pcfg = dataclasses.replace(base, search=dataclasses.replace(base.search, support_z=0.0))
+    w, h = int(size[0]), int(size[1])
+    intr = Intrinsics(width=w, height=h, fy=525.0 * h / 480, near=0.1, far=4.0)
+    vcfg = VoxelConfig()
+    fcfg = FusionConfig(voxel_size=vcfg.voxel_size, subdivide=2)
+    order = [0, 4, 2, 6, 1, 5, 3, 7]
+    reach = robot_reach() if robot else None
+    rows = []
+    for name in names:
+        if name.startswith("heldout:"):
+            from voxgrasp.eval.heldout import load_heldout
+
+            obj, mass = load_heldout(name.split(":", 1)[1], pose="holdable"), None
+        else:
+            obj, mass = load_ycb(name, pose="holdable"), ycb_mass(name)
+        judge = StrictJudge(obj.parts, pcfg.hand, mass=mass)
+
+        def held(result) -> str:
+            if not result.grasps:
+                return "no_grasp"
+            g = result.grasps[0]
+            return judge.trial(g.hand2obj, g.width, g.clearance).reason
+
+        row = {"object": name, "seed": seed}
+        row["full_cloud"] = held(plan(observed_cloud(obj, n_points=n_points, seed=seed, shape_error=PAPER_SHAPE_ERROR), pcfg, top=1))
+        lo = obj.vertices.min(0) - [0.02, 0.02, 0.0]
+        hi = obj.vertices.max(0) + 0.02
+        lo[2] = 0.004
+        target = [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2] / 2]
+        ring = ring_poses(target, n=8, distance=distance, elevations_deg=(elevation_deg,), start_deg=20.0 + 7.0 * seed)
+        poses = [ring[k] for k in order]
+        if reach is not None:
+            poses = [r.world2cam for r in reach(poses) if r.reachable]
+        row["views_reachable"] = len(poses)
+        rng = np.random.default_rng(seed)
+        views = []
+        with tempfile.TemporaryDirectory(prefix="voxgrasp-views-") as tmp:
+            stl = Path(tmp) / "object.stl"
+            trimesh.Trimesh(obj.vertices, obj.faces, process=False).export(stl)
+            with SceneRenderer(desk_scene_xml(mesh_file=stl, desk_size=2.0), intr) as r:
+                for T_w2c in poses[: max(view_counts)]:
+                    cam = Camera(fx=intr.fy, fy=intr.fy, cx=w / 2 - 0.5, cy=h / 2 - 0.5, width=w, height=h, cam2world=np.linalg.inv(T_w2c))
+                    d = noisy_depth(r.render(T_w2c).depth, cam, DepthNoise(), rng)
+                    views.append(View(np.where(d > 0, d, 0.0), cam))
+        for n in view_counts:
+            if n > len(views):
+                row[f"views_{n}"] = "fewer views reachable"
+                continue
+            try:
+                cloud, _ = fuse_depth_views(views[:n], lo, hi, fcfg)
+                model, _ = partial_view_model(cloud, views[:n], np.eye(4), vcfg)
+                row[f"views_{n}"] = held(plan(model, pcfg, top=1))
+            except VoxgraspError as exc:
+                row[f"views_{n}"] = f"error: {str(exc).splitlines()[0]}"
         rows.append(row)
     return rows
