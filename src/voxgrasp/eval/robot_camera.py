@@ -64,6 +64,7 @@ class WristCamera:
 
     @property
     def cam2hand_matrix(self) -> np.ndarray:
+        """``cam2hand`` as a 4 × 4 array."""
         return np.asarray(self.cam2hand, dtype=float).reshape(4, 4)
 
 

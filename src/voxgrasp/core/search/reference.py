@@ -139,7 +139,7 @@ def reference_search(model: VoxelModel, hand: HandConfig = HandConfig(), config:
     clear_min = min(config.min_clearance * v, clear)
     cd = config.contact_depth * v
     cos_tol = np.cos(np.deg2rad(config.normal_tolerance_deg))
-    # each shift at most (L - v) / 2 (P1's voxel under the pad); beyond L / 2 an error
+    # each shift at most (L - v) / 2, the most that keeps P1's voxel under the pad
     shifts = effective_pad_shifts(config, L, v)
     pos = np.asarray(model.surface_points if config.positions == "means" else model.surface_centres, float)
     normals = level_normals(model.surface_normals, config.level_deg)
