@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from voxgrasp.core.errors import VoxgraspError
 from voxgrasp.core.hand import HandConfig, hand_lowest_point
 from voxgrasp.core.planner import PlanConfig, plan
+from voxgrasp.core.search.surface_gap import surface_gaps
 from voxgrasp.core.search import SearchConfig, search_candidates
 from voxgrasp.core.voxel_model import VoxelConfig, build_voxel_model
 from voxgrasp.perception.objects import make_object
@@ -63,7 +64,8 @@ def test_gaps_are_at_least_the_clearances_and_match_the_hand_geometry(models, wh
     ps, ks = np.nonzero(cand.reason == 0)
     assert len(ps) > 0
     assert (cand.desk_gap[ps, ks] >= desk - 1e-9).all()
-    assert (cand.surface_gap[ps, ks] >= surface - 1e-9).all()
+    gaps = surface_gaps(model, HAND, cfg, cand, ps, ks)  # (the search decides; surface_gaps measures)
+    assert (gaps >= surface - 1e-9).all()
     pos = model.surface_points if means else model.surface_centres
     rng = np.random.default_rng(0)
     for i in rng.choice(len(ps), size=min(6, len(ps)), replace=False):
@@ -74,7 +76,7 @@ def test_gaps_are_at_least_the_clearances_and_match_the_hand_geometry(models, wh
         assert cand.desk_gap[p, k] == pytest.approx(hand_lowest_point(T, w, HAND, clearance=c) - cand.support_z, abs=1e-9)
         # the surface gap is the swept one: sampling the approach finds no smaller gap, and one within a step of it
         sampled = _sampled_surface_gap(pos, T, w, c, HAND, cfg.surface_inflation(model.voxel_size))
-        assert cand.surface_gap[p, k] - 1e-9 <= sampled <= cand.surface_gap[p, k] + STEP
+        assert gaps[i] - 1e-9 <= sampled <= gaps[i] + STEP
 
 
 def test_moving_the_desk_or_the_clearance_by_the_gap_rejects(models):
@@ -84,14 +86,15 @@ def test_moving_the_desk_or_the_clearance_by_the_gap_rejects(models):
     ps, ks = np.nonzero(cand.reason == 0)
     assert len(ps) > 0
     # the candidates nearest the desk and nearest the surface, and a few others
-    picks = {int(np.argmin(cand.desk_gap[ps, ks])), int(np.argmin(cand.surface_gap[ps, ks]))}
+    gaps = surface_gaps(model, HAND, cfg, cand, ps, ks)
+    picks = {int(np.argmin(cand.desk_gap[ps, ks])), int(np.argmin(gaps))}
     picks |= set(np.random.default_rng(1).choice(len(ps), size=4, replace=False).tolist())
     for i in picks:
         p, k = ps[i], ks[i]
         raised = search_candidates(model, HAND, dataclasses.replace(cfg, support_z=float(cand.desk_gap[p, k]) + 0.001))
         # the planned motion is no longer clear of the desk: rejected, or planned with the fingers opened less
         assert raised.reason[p, k] != 0 or raised.clearance[p, k] < cand.clearance[p, k] - 1e-9
-        stricter = search_candidates(model, HAND, dataclasses.replace(cfg, surface_clearance=float(cand.surface_gap[p, k]) + 0.001))
+        stricter = search_candidates(model, HAND, dataclasses.replace(cfg, surface_clearance=float(gaps[i]) + 0.001))
         assert stricter.reason[p, k] == 9
 
 
@@ -120,7 +123,9 @@ def test_plan_reports_the_gaps(models):
     for g in res.grasps:
         d = g.to_dict()
         assert d["desk_gap_m"] >= 0.002 - 1e-9 and d["surface_gap_m"] >= 0.001 - 1e-9
-        assert g.desk_gap in res.candidates.desk_gap[g.p1] and g.surface_gap in res.candidates.surface_gap[g.p1]
+        assert g.desk_gap in res.candidates.desk_gap[g.p1]
+        k = int(np.flatnonzero(np.isclose(res.candidates.xi, g.xi) & np.isclose(res.candidates.desk_gap[g.p1], g.desk_gap))[0])
+        assert g.surface_gap == surface_gaps(res.model, cfg.hand, cfg.search, res.candidates, [g.p1], [k])[0]
 
 
 @pytest.mark.parametrize("bad", [dict(desk_clearance=-0.001), dict(surface_clearance=-1.0), dict(noise_margin=float("nan")),

@@ -48,11 +48,9 @@ def assert_same(model, hand=HandConfig(), config=SearchConfig()):
     np.testing.assert_allclose(k.width[ok], r.width[ok], rtol=0, atol=1e-9)
     np.testing.assert_allclose(k.clearance[ok], r.clearance[ok], rtol=0, atol=1e-9)
     np.testing.assert_allclose(k.desk_gap[ok], r.desk_gap[ok], rtol=0, atol=1e-9)
-    if config.surface_clearance is not None:
-        np.testing.assert_allclose(k.surface_gap[ok], r.surface_gap[ok], rtol=0, atol=1e-9)
-    else:
-        # not a test: the search leaves the gap to surface_gaps, which must give the reference's for any candidate
-        assert np.isnan(k.surface_gap).all()
+    # the search decides the surface clearance from the voxels near the hand only and leaves the gap itself to
+    # surface_gaps, which must give the reference's for every feasible candidate
+    assert np.isnan(k.surface_gap).all()
     ps, ks = np.nonzero(ok)
     np.testing.assert_allclose(surface_gaps(model, hand, config, k, ps, ks), r.surface_gap[ps, ks], rtol=0, atol=1e-9)
     assert np.isnan(k.desk_gap[~ok]).all() and np.isnan(k.surface_gap[~ok]).all()

@@ -166,3 +166,39 @@ def group_axes(normals: np.ndarray, bin_deg: float) -> tuple[np.ndarray, np.ndar
     sums = np.stack([np.bincount(labels, weights=n[:, a], minlength=len(first)) for a in range(3)], axis=1)
     axes = sums / np.linalg.norm(sums, axis=1, keepdims=True)
     return labels, axes
+
+
+@functools.lru_cache(maxsize=32)
+def clearance_cells(hand: HandConfig, v: float, K: int, H: int, shifts: tuple, margin: float):
+    """Per rotation, the cells whose surface voxels may lie within ``margin`` of the palm's or a finger's swept box.
+
+    A voxel lies within half a cell of its cell's centre along each lateral axis, so every voxel within
+    ``margin`` of a box's lateral footprint (the palm: approach coordinate from ``-L/2 - palm_depth -
+    approach_distance`` to ``-L/2``, ``|b| <= palm_width/2``; a finger: from ``-L/2 - approach_distance`` to
+    ``L/2``, ``|b| <= pad_width/2``) has its cell centre within ``margin`` plus half a cell diagonal of it, per
+    axis; the cells kept are those, so a voxel outside them is farther than ``margin`` from every box and the
+    surface-clearance test need not read it.  Rotations as :func:`cell_lists`; offsets in [-H, H] (the caller
+    makes H large enough).  Returns ``(ptr, i, j)``, int64, read-only.
+    """
+    L, W = hand.pad_length, hand.pad_width
+    reach = margin + v * np.sqrt(0.5) + 1e-9
+    idx = np.arange(-H, H + 1)
+    I, J = (g.ravel() for g in np.meshgrid(idx, idx, indexing="ij"))
+    ptr, ci, cj = [0], [], []
+    for sh in shifts:
+        for k in range(K):
+            xi = 2 * np.pi * k / K
+            c, s = np.cos(xi), np.sin(xi)
+            ac = (I * c + J * s) * v + sh  # approach coordinate relative to the pad centre
+            bc = np.abs(I * s - J * c) * v
+            keep = (ac >= -L / 2 - hand.approach_distance - reach) & (ac <= L / 2 + reach) & (bc <= W / 2 + reach)
+            if hand.palm_depth > 0:
+                keep |= ((ac >= -L / 2 - hand.palm_depth - hand.approach_distance - reach) & (ac <= -L / 2 + reach)
+                         & (bc <= hand.palm_width / 2 + reach))
+            ci.append(I[keep]); cj.append(J[keep])
+            ptr.append(ptr[-1] + int(keep.sum()))
+    out = (np.array(ptr, np.int64), np.ascontiguousarray(np.concatenate(ci), np.int64),
+           np.ascontiguousarray(np.concatenate(cj), np.int64))
+    for arr in out:
+        arr.setflags(write=False)
+    return out

@@ -51,27 +51,11 @@ lies within ``contact_depth`` of that end.
   position; each finger's box opened by the grasp's clearance c, ``x`` from ``-L/2 - D_app`` to ``L/2``,
   ``|y|`` from ``width/2 + c`` to ``width/2 + c + T``, against the positions behind its pad's plane
   (``|y| > width/2 + c``: the half-space in front of the pad face, the object between the pads, is the
-  contact tests' business, and so is the closing, which moves the pads onto the contacts).
+  contact tests' business, and so is the closing, which moves the pads onto the contacts).  The test reads
+  only the voxels of the cells near the boxes (:func:`~voxgrasp.core.search.geometry.clearance_cells`: the
+  others are farther than it asks); the gap itself is measured for returned grasps (``surface_gap.py``).
 
-Closing axes.  Surface voxels whose normals fall in the same direction bin
-(``axis_bin_deg``, 2° by default) share one closing axis, their mean normal:
-the columns are built once per bin, and each P1's pad is centred on the
-centre of its own column.  On a flat face all voxels share the face normal
-exactly; on curved faces the axis used differs from P1's own normal by at
-most about a degree.
-
-Rotations ξ are measured from the approach direction closest to straight
-down (``-z`` projected onto the pad plane), so a top-down approach is always
-one of the rotations tried.
-
-Definitions the kernel computes exactly (its oracle, :mod:`voxgrasp.core.search.reference`,
-spells every one out): a voxel's cell is its lateral coordinates over the voxel edge, rounded;
-a cell's footprint weight is the fraction of an 8 × 8 grid of sample points in it that lie in the
-pad rectangle; the palm's sweep is the cells whose centres it covers.  Where a candidate fails
-several tests, the first in this order is reported: unreliable normal; P1's own column deeper
-than the opening (too wide, for every ξ); the fingers below the support plane for every pad depth
-P1's column allows (support, decided before the footprint is read); blocked; too wide; support;
-normals; small contact; collision; surface clearance.
+Closing axes, rotations and the exact definitions: :mod:`voxgrasp.core.search`.
 """
 
 from __future__ import annotations
@@ -84,7 +68,7 @@ import numpy as np
 from voxgrasp.core.hand import HandConfig
 from voxgrasp.core.search.candidates import Candidates
 from voxgrasp.core.search.config import REASON_KEYS, REASONS, SearchConfig, effective_pad_shifts
-from voxgrasp.core.search.geometry import cell_lists, closing_basis, group_axes, level_normals
+from voxgrasp.core.search.geometry import cell_lists, clearance_cells, closing_basis, group_axes, level_normals
 from voxgrasp.core.search.records import CellLists, KernelOutputs, KernelParams, SurfaceArrays
 from voxgrasp.core.voxel_model import VoxelModel
 
@@ -120,6 +104,29 @@ def _below_support(cs, sn, shift_k, pz, uz, wz, ez, ax_lo, ax_hi, L, W, T, cd, m
     return best < z_floor - 1e-9
 
 
+@numba.njit(cache=True, inline="always", fastmath={"nsz", "arcp", "contract", "reassoc"})
+def _gap2(q, s_all, t_all, d_all, v, cs, sn, ou, ow, oe, f_in, L, W, T, Pd, Pw, Ph, D_app):
+    """Squared distance of surface position ``q`` to the palm's swept box and, behind a pad's plane, to that
+    finger's (``_BIG`` when neither applies)."""
+    best = _BIG
+    su = s_all[q] * v - ou
+    tw = t_all[q] * v - ow
+    x = cs * su + sn * tw
+    az = abs(sn * su - cs * tw)
+    ay = abs(d_all[q] - oe)
+    if Pd > 0.0:
+        dx = max(max(-L / 2 - Pd - D_app - x, x + L / 2), 0.0)
+        dy = max(ay - Ph, 0.0)
+        dz = max(az - Pw / 2, 0.0)
+        best = dx * dx + dy * dy + dz * dz
+    if ay > f_in + 1e-9:
+        dx = max(max(-L / 2 - D_app - x, x - L / 2), 0.0)
+        dy = max(ay - f_in - T, 0.0)
+        dz = max(az - W / 2, 0.0)
+        best = min(best, dx * dx + dy * dy + dz * dz)
+    return best
+
+
 @numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
 def _surface_gap(s_all, t_all, d_all, v, cs, sn, ou, ow, oe, width, cl, L, W, T, Pd, Pw, Ph, D_app):
     """The smallest distance from the surface positions to the palm's swept box and, for the positions behind
@@ -127,29 +134,8 @@ def _surface_gap(s_all, t_all, d_all, v, cs, sn, ou, ow, oe, width, cl, L, W, T,
     centre's coordinates along the closing frame's u, w, e (the module docstring, "Clearances"); inf when no
     position is behind a pad's plane and the hand has no palm."""
     best = _BIG
-    px_lo = -L / 2 - Pd - D_app
-    px_hi = -L / 2
-    fx_lo = -L / 2 - D_app
-    fx_hi = L / 2
-    f_in = width / 2 + cl
-    f_out = f_in + T
     for q in range(s_all.shape[0]):
-        su = s_all[q] * v - ou
-        tw = t_all[q] * v - ow
-        x = cs * su + sn * tw
-        z = sn * su - cs * tw
-        ay = abs(d_all[q] - oe)
-        az = abs(z)
-        if Pd > 0.0:
-            dx = max(max(px_lo - x, x - px_hi), 0.0)
-            dy = max(ay - Ph, 0.0)
-            dz = max(az - Pw / 2, 0.0)
-            best = min(best, dx * dx + dy * dy + dz * dz)
-        if ay > f_in + 1e-9:
-            dx = max(max(fx_lo - x, x - fx_hi), 0.0)
-            dy = max(ay - f_out, 0.0)
-            dz = max(az - W / 2, 0.0)
-            best = min(best, dx * dx + dy * dy + dz * dz)
+        best = min(best, _gap2(q, s_all, t_all, d_all, v, cs, sn, ou, ow, oe, width / 2 + cl, L, W, T, Pd, Pw, Ph, D_app))
     return np.inf if best >= _BIG else np.sqrt(best)
 
 
@@ -208,7 +194,7 @@ def _clear_square(col, map_side, lo, n):
 def _search_kernel(surface, cells, params, out):
     """Fill ``out`` (:class:`KernelOutputs`) for every surface voxel and rotation (module docstring)."""
     centres, normals, consistency, group_ptr, group_members, ge, gu, gw, cx, cy, cz, r_cells = surface
-    H, K, rot_xi, rot_shift, slot_ptr, slot_rot, fp_ptr, fp_i, fp_j, fp_w, fp_lin, pm_ptr, pm_lin, map_side = cells
+    H, K, rot_xi, rot_shift, slot_ptr, slot_rot, fp_ptr, fp_i, fp_j, fp_w, fp_lin, pm_ptr, pm_lin, map_side, sg_ptr, sg_lin = cells
     (v, L, W, max_open, T, Pd, Pw, clear, clear_min, D_app, cd, cos_tol, min_area, min_consistency, z_floor,
      z_support, surf_clear, inflation) = params
     reason, width_out, s1_out, s2_out, c1_out, c2_out, origin_out, clear_out, desk_out, surf_out = out
@@ -238,6 +224,9 @@ def _search_kernel(surface, cells, params, out):
     NY = np.ascontiguousarray(normals[:, 1])
     NZ = np.ascontiguousarray(normals[:, 2])
     c_all = np.empty(M, np.int32)
+    # the surface-clearance test reads the voxels of listed cells: per cell a linked list, valid for group stamp[c]
+    n_sg = ncell if surf_clear >= 0.0 else 0
+    head, stamp, nxt, listed = np.empty(n_sg, np.int64), np.full(n_sg, -1, np.int64), np.empty(M, np.int64), -1
     inv_v = 1.0 / v
     Ph = max_open / 2 + T
     va = v * v
@@ -481,20 +470,34 @@ def _search_kernel(surface, cells, params, out):
                         reason[p, k] = 5
                         continue
                     cl = max(c_hi, 0.0)  # (c_hi may be a rounding under 0 where the closed finger touches the desk)
-                    # the surface gap: the palm's and the opened fingers' swept boxes against every surface position
-                    # (O(M) per candidate: only when it is a test; :func:`surface_gaps` gives it for ranked grasps)
-                    sg = np.nan
+                    # the surface clearance: the palm's and the opened fingers' swept boxes against the voxels of the
+                    # cells near them (the others are farther than the test asks; surface_gaps measures returned grasps)
                     if surf_clear >= 0.0:
-                        sg = _surface_gap(s_all, t_all, d_all, v, cs, sn, np.floor(s_all[p] + 0.5) * v - psh * cs,
-                                          np.floor(t_all[p] + 0.5) * v - psh * sn, dp + mid, width, cl, L, W, T, Pd, Pw, Ph,
-                                          D_app) - inflation
-                        if sg < surf_clear - 1e-9:
+                        if listed != g:
+                            listed = g
+                            for q in range(M):
+                                c = c_all[q]
+                                if stamp[c] != g:
+                                    stamp[c] = g
+                                    head[c] = -1
+                                nxt[q] = head[c]
+                                head[c] = q
+                        ou, ow = np.floor(s_all[p] + 0.5) * v - psh * cs, np.floor(t_all[p] + 0.5) * v - psh * sn
+                        best = _BIG
+                        for f in range(sg_ptr[k], sg_ptr[k + 1]):
+                            c = c0 + sg_lin[f]
+                            q = head[c] if stamp[c] == g else -1
+                            while q >= 0:
+                                best = min(best, _gap2(q, s_all, t_all, d_all, v, cs, sn, ou, ow, dp + mid, width / 2 + cl,
+                                                       L, W, T, Pd, Pw, Ph, D_app))
+                                q = nxt[q]
+                        if best < _BIG and np.sqrt(best) - inflation < surf_clear - 1e-9:
                             reason[p, k] = 9
                             continue
                     reason[p, k] = 0
                     width_out[p, k] = width
                     clear_out[p, k] = cl
-                    surf_out[p, k] = sg
+                    surf_out[p, k] = np.nan  # (surface_gaps measures it for the grasps a plan returns)
                     desk_out[p, k] = min(low, z1a - cl * ez, z2a + cl * ez, z1b - cl * ez, z2b + cl * ez) - z_support
                     s1_out[p, k] = n1 * va
                     s2_out[p, k] = n2 * va
@@ -549,7 +552,10 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
     ge, gu, gw = closing_basis(axes)
     consistency = np.where(ok_normal, model.normal_consistency, 0.0)
     support_z = float(centres[:, 2].min()) if config.support_z is None else float(config.support_z)
-    r_lat = np.hypot(hand.pad_length / 2 + max(effective_pad_shifts(config, hand.pad_length, v)) + hand.palm_depth + hand.approach_distance, max(hand.palm_width, hand.pad_width) / 2)
+    margin = -1.0 if config.surface_clearance is None else float(config.surface_clearance + config.surface_inflation(v)) + 1e-6
+    grow = max(margin + v, 0.0)  # the surface-clearance test's cells reach beyond the hand's boxes by its margin + a cell
+    r_lat = np.hypot(hand.pad_length / 2 + max(effective_pad_shifts(config, hand.pad_length, v)) + hand.palm_depth + hand.approach_distance + grow,
+                     max(hand.palm_width, hand.pad_width) / 2 + grow)
     H = int(np.ceil(r_lat / v)) + 1
     # every voxel projects within r_cells of the centroid: the column map spans that, plus H each side
     centroid = centres.mean(axis=0)
@@ -557,6 +563,8 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
     map_side = 2 * (r_cells + H) + 3
     shifts = effective_pad_shifts(config, hand.pad_length, v)
     rot_xi, rot_shift, slot_ptr, slot_rot, fp_ptr, fp_i, fp_j, fp_w, pm_ptr, pm_i, pm_j = cell_lists(hand, float(v), K, H, shifts)
+    sg_ptr, sg_i, sg_j = (clearance_cells(hand, float(v), K, H, shifts, margin) if margin >= 0 else
+                          (np.zeros(len(rot_xi) + 1, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)))
     R = len(rot_xi)
     reason = np.zeros((M, R), np.int8)
     width = np.full((M, R), np.nan)
@@ -576,7 +584,7 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
     cells = CellLists(
         int(H), int(R), rot_xi, rot_shift, slot_ptr, slot_rot,
         fp_ptr, fp_i.astype(np.float64), fp_j.astype(np.float64), fp_w, fp_i * map_side + fp_j, pm_ptr, pm_i * map_side + pm_j,
-        int(map_side),
+        int(map_side), sg_ptr, sg_i * map_side + sg_j,
     )
     params = KernelParams(
         float(v), float(hand.pad_length), float(hand.pad_width), float(hand.max_opening), float(hand.finger_thickness),

@@ -64,6 +64,9 @@ class CellLists(NamedTuple):
         Per rotation, the linear map offsets of the palm's sweep.
     map_side : int
         Side of the square column map, cells.
+    sg_ptr, sg_lin : ndarray of int64
+        Per rotation, the linear map offsets of the cells the surface-clearance test reads
+        (:func:`voxgrasp.core.search.geometry.clearance_cells`; empty when it is no test).
     """
 
     H: int
@@ -80,6 +83,8 @@ class CellLists(NamedTuple):
     pm_ptr: np.ndarray
     pm_lin: np.ndarray
     map_side: int
+    sg_ptr: np.ndarray
+    sg_lin: np.ndarray
 
 
 class KernelParams(NamedTuple):
