@@ -183,3 +183,14 @@ def test_refuses_large_models():
     assert model.n_surface > MAX_SURFACE_VOXELS
     with pytest.raises(VoxgraspError, match="small objects"):
         reference_search(model)
+
+
+@pytest.mark.parametrize("size", [(0.0625, 0.03125, 0.0625), (0.07, 0.02, 0.04)])
+@pytest.mark.parametrize("angles", [(0, 0, 30), (0, 0, 60), (90, 0, 30), (0, 45, 0), (0, 0, -30)])
+@pytest.mark.parametrize("surface", [None, 0.002])
+def test_boxes_at_angles_that_put_voxels_half_way_between_cells(size, angles, surface):
+    # sin 30° = 1/2: lattice positions fall exactly half-way between two cells of the closing frame, where the kernel's
+    # and the reference's rounding once chose different cells (Hypothesis found it); both now round halves up alike
+    rot = Rotation.from_euler("xyz", angles, degrees=True)
+    model = build_voxel_model(_standing(box(8_000, size=size, rng=np.random.default_rng(0)), rot), V10)
+    assert_same(model, HandConfig(), SearchConfig(rotation_step_deg=45.0, desk_clearance=0.003, surface_clearance=surface))

@@ -72,7 +72,6 @@ from voxgrasp.core.search.geometry import cell_lists, clearance_cells, closing_b
 from voxgrasp.core.search.records import CellLists, KernelOutputs, KernelParams, SurfaceArrays
 from voxgrasp.core.voxel_model import VoxelModel
 
-# (the records and helpers are re-exported here for importers of this module)
 __all__ = ["search_candidates", "SearchConfig", "Candidates", "REASONS", "REASON_KEYS", "closing_basis", "level_normals", "group_axes"]
 
 
@@ -81,6 +80,7 @@ __all__ = ["search_candidates", "SearchConfig", "Candidates", "REASONS", "REASON
 # cache of a function is invalidated by changes to its own file only, not to the files of the
 # functions it calls.
 _BIG = 1e30
+_HALF = 0.5 + 1e-7  # cell = floor(coordinate / v + _HALF): a position exactly half-way falls alike here and in the reference
 
 
 @numba.njit(cache=True, inline="always", fastmath={"nsz", "arcp", "contract", "reassoc"})
@@ -150,7 +150,7 @@ def _project(X, Y, Z, NX, NY, NZ, ex, ey, ez, ux, uy, uz, wx, wy, wz, inv_v, i0,
         d_all[q] = X[q] * ex + Y[q] * ey + Z[q] * ez
         n_all[q] = -(NX[q] * ex + NY[q] * ey + NZ[q] * ez)
         # the cell offsets are positive, so truncation to int32 is the floor (and it vectorises)
-        c_all[q] = np.int32(sq + 0.5 - i0) * map_side + np.int32(tq + 0.5 - j0)
+        c_all[q] = np.int32(sq + _HALF - i0) * map_side + np.int32(tq + _HALF - j0)
 
 
 @numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
@@ -277,8 +277,8 @@ def _search_kernel(surface, cells, params, out):
             if hi - lo > max_open + 1e-9:
                 continue
             dp = d_all[p]
-            dt_ = (np.floor(s_all[p] + 0.5) - s_all[p]) * v
-            dw_ = (np.floor(t_all[p] + 0.5) - t_all[p]) * v
+            dt_ = (np.floor(s_all[p] + _HALF) - s_all[p]) * v
+            dw_ = (np.floor(t_all[p] + _HALF) - t_all[p]) * v
             pz = centres[p, 2] + dt_ * uz + dw_ * wz
             for k in range(K):
                 if not _below_support(rot_cos[k], rot_sin[k], rot_shift[k], pz, uz, wz, ez, lo - dp, hi - dp, L, W, T, cd,
@@ -307,12 +307,12 @@ def _search_kernel(surface, cells, params, out):
                 for k in range(K):
                     reason[p, k] = 7
                 continue
-            ip = int(np.floor(s_all[p] + 0.5) - i0)
-            jp = int(np.floor(t_all[p] + 0.5) - j0)
+            ip = int(np.floor(s_all[p] + _HALF) - i0)
+            jp = int(np.floor(t_all[p] + _HALF) - j0)
             dp = d_all[p]
             # the pad is centred on the centre of P1's column
-            ds = (np.floor(s_all[p] + 0.5) - s_all[p]) * v
-            dt = (np.floor(t_all[p] + 0.5) - t_all[p]) * v
+            ds = (np.floor(s_all[p] + _HALF) - s_all[p]) * v
+            dt = (np.floor(t_all[p] + _HALF) - t_all[p]) * v
             px = centres[p, 0] + ds * ux + dt * wx
             py = centres[p, 1] + ds * uy + dt * wy
             pz = centres[p, 2] + ds * uz + dt * wz
@@ -482,7 +482,7 @@ def _search_kernel(surface, cells, params, out):
                                     head[c] = -1
                                 nxt[q] = head[c]
                                 head[c] = q
-                        ou, ow = np.floor(s_all[p] + 0.5) * v - psh * cs, np.floor(t_all[p] + 0.5) * v - psh * sn
+                        ou, ow = np.floor(s_all[p] + _HALF) * v - psh * cs, np.floor(t_all[p] + _HALF) * v - psh * sn
                         best = _BIG
                         for f in range(sg_ptr[k], sg_ptr[k + 1]):
                             c = c0 + sg_lin[f]

@@ -176,8 +176,8 @@ def reference_search(model: VoxelModel, hand: HandConfig = HandConfig(), config:
         t = pos @ w / v
         depth = pos @ e
         facing = -(normals @ e)
-        ci = np.floor(s + 0.5).astype(np.int64)
-        cj = np.floor(t + 0.5).astype(np.int64)
+        ci = np.floor(s + 0.5 + 1e-7).astype(np.int64)  # halves rounded up, alike whatever the rounding (kernel: _HALF)
+        cj = np.floor(t + 0.5 + 1e-7).astype(np.int64)
         columns: dict[tuple[int, int], list[float]] = {}
         for q in range(M):
             rec = columns.setdefault((int(ci[q]), int(cj[q])), [np.inf, -np.inf, np.inf, -np.inf])
