@@ -152,10 +152,8 @@ def _grasps(model: VoxelModel, cand: Candidates, F: np.ndarray, terms: dict, ord
     K = F.shape[1]
     ps, ks = np.divmod(order, K)
     poses = cand.hand2obj(ps, ks)
-    # the search measures surface gaps only where they are a test; the returned grasps report theirs
-    gaps = cand.surface_gap[ps, ks]
-    if np.isnan(gaps).any():
-        gaps = surface_gaps(model, config.hand, config.search, cand, ps, ks)
+    # the search decides the surface clearance without measuring gaps; the returned grasps report theirs
+    gaps = surface_gaps(model, config.hand, config.search, cand, ps, ks)
     # contact normals from the surface voxels where the search placed them
     surface = model.surface_points if config.search.positions == "means" else model.surface_centres
     pads = dict(pad_length=config.hand.pad_length, pad_width=config.hand.pad_width, depth=config.search.contact_depth * model.voxel_size)

@@ -48,10 +48,10 @@ class Candidates:
     desk_gap : ndarray
         The hand's lowest point above the support plane along the approach, m (NaN where infeasible).
     surface_gap : ndarray
-        The palm's and the finger backs' least distance outside the modelled surface along the approach, m;
-        computed only when ``SearchConfig.surface_clearance`` is a test, NaN otherwise (a pass over every
-        surface voxel per candidate); :func:`voxgrasp.core.search.surface_gap.surface_gaps` gives it for
-        chosen candidates, and the planner's grasps report it.
+        The palm's and the finger backs' least distance outside the modelled surface along the approach, m:
+        NaN from the search (which decides ``SearchConfig.surface_clearance`` from the voxels near the hand
+        only), filled by the reference search; :func:`voxgrasp.core.search.surface_gap.surface_gaps` measures
+        it for chosen candidates, and the planner's grasps report it.
     """
 
     reason: np.ndarray

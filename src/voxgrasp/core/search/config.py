@@ -60,7 +60,7 @@ class SearchConfig:
         than 5 mm below P1); ``examples/balanced.toml``'s 27.5 mm shift reaches 2.5 mm below it.
     surface_clearance : float or None
         The palm and the backs of the fingers stay at least this far outside the modelled surface at every
-        pose of the approach, m (reason ``surface_clearance``; ``Candidates.surface_gap`` reports the
+        pose of the approach, m (reason ``surface_clearance``; each grasp's ``surface_gap`` reports the
         distance).  ``None`` here: no such test (the paper's method, the ``paper`` preset; the cell-level
         ``collision`` test stays).  The ``default`` preset sets 2 mm, what a robot needs (docs/clearances.md:
         without it the best grasps put the palm up to 2.5 mm inside the inflated surface; 2 mm keeps 66–87 %

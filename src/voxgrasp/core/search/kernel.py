@@ -45,7 +45,7 @@ lies within ``contact_depth`` of that end.
   ``desk_clearance``; ``Candidates.desk_gap`` reports the lowest point's height above it along the motion.
 * Clearances: the palm and the fingers' backs stay at least ``surface_clearance`` outside the modelled
   surface (the surface positions inflated by ``SearchConfig.surface_inflation``: half a voxel for voxel
-  centres, plus ``noise_margin``) along the approach (``surface_clearance``; ``Candidates.surface_gap``).
+  centres, plus ``noise_margin``) along the approach (``surface_clearance``; the gap: ``surface_gap.py``).
   The hand's boxes move along their own approach axis, so each sweeps a box, and the test is exact on it
   (no steps): the palm's box, ``x`` from ``-L/2 - Pd - D_app`` to ``-L/2``, against every surface
   position; each finger's box opened by the grasp's clearance c, ``x`` from ``-L/2 - D_app`` to ``L/2``,
@@ -197,7 +197,7 @@ def _search_kernel(surface, cells, params, out):
     H, K, rot_xi, rot_shift, slot_ptr, slot_rot, fp_ptr, fp_i, fp_j, fp_w, fp_lin, pm_ptr, pm_lin, map_side, sg_ptr, sg_lin = cells
     (v, L, W, max_open, T, Pd, Pw, clear, clear_min, D_app, cd, cos_tol, min_area, min_consistency, z_floor,
      z_support, surf_clear, inflation) = params
-    reason, width_out, s1_out, s2_out, c1_out, c2_out, origin_out, clear_out, desk_out, surf_out = out
+    reason, width_out, s1_out, s2_out, c1_out, c2_out, origin_out, clear_out, desk_out = out
     M = centres.shape[0]
     ncell = map_side * map_side
     # one record of four per column (one cache line for a cell's reads; separate arrays were three times
@@ -497,7 +497,6 @@ def _search_kernel(surface, cells, params, out):
                     reason[p, k] = 0
                     width_out[p, k] = width
                     clear_out[p, k] = cl
-                    surf_out[p, k] = np.nan  # (surface_gaps measures it for the grasps a plan returns)
                     desk_out[p, k] = min(low, z1a - cl * ez, z2a + cl * ez, z1b - cl * ez, z2b + cl * ez) - z_support
                     s1_out[p, k] = n1 * va
                     s2_out[p, k] = n2 * va
@@ -575,7 +574,6 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
     origin = np.full((M, R, 3), np.nan)
     clearance = np.full((M, R), np.nan)
     desk_gap = np.full((M, R), np.nan)
-    surface_gap = np.full((M, R), np.nan)
     surface = SurfaceArrays(
         centres, normals, consistency, group_ptr, order.astype(np.int64),
         np.ascontiguousarray(ge), np.ascontiguousarray(gu), np.ascontiguousarray(gw),
@@ -594,7 +592,7 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
         float(config.min_normal_consistency), float(support_z + config.desk_clearance), float(support_z),
         -1.0 if config.surface_clearance is None else float(config.surface_clearance), float(config.surface_inflation(v)),
     )
-    _search_kernel(surface, cells, params, KernelOutputs(reason, width, s1, s2, c1, c2, origin, clearance, desk_gap, surface_gap))
+    _search_kernel(surface, cells, params, KernelOutputs(reason, width, s1, s2, c1, c2, origin, clearance, desk_gap))
     axes = np.stack([ge, gu, gw], axis=1)[labels]
     return Candidates(reason, width, s1, s2, c1, c2, axes, origin, rot_xi, rot_shift, support_z, time.perf_counter() - t0, clearance,
-                      desk_gap, surface_gap)
+                      desk_gap, np.full((M, R), np.nan))  # (the search decides the clearance, surface_gaps measures)

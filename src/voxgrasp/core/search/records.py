@@ -150,4 +150,3 @@ class KernelOutputs(NamedTuple):
     origin: np.ndarray
     clearance: np.ndarray
     desk_gap: np.ndarray
-    surface_gap: np.ndarray
