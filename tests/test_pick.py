@@ -152,3 +152,19 @@ def test_evaluate_pick_mode_on_a_ycb_object_writes_its_report(tmp_path):
     assert ev["summary"]["all"]["picks"] == 1 and 0.0 <= ev["summary"]["all"]["success_rate"] <= 1.0
     assert ev["configuration"]["search"]["surface_clearance"] == 0.002  # the default preset
     assert "picks carried and placed" in (tmp_path / "evaluate-pick-t.md").read_text()
+
+
+def test_evaluate_pick_mode_refuses_what_it_would_ignore(tmp_path, capsys):
+    from voxgrasp.cli.main import main
+
+    box = tmp_path / "box.stl"
+    import trimesh
+
+    trimesh.creation.box((0.03, 0.05, 0.04)).export(box)
+    for argv, match in ((["box", "--pick", "1", "--pose", "settled"], "does not take --pose"),
+                        (["box", "--pick", "1", "--seeds", "3"], "does not take --seeds"),
+                        ([str(box), "--pick", "1"], "not mesh files")):
+        assert main(["evaluate", *argv, "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert match in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()

@@ -159,9 +159,17 @@ def _evaluate_picks(args, plan_cfg, outs, show: bool) -> int:
     """``evaluate --pick N``: the whole pick and carry (voxgrasp.eval.pick) at N seeded placements per object."""
     from voxgrasp.eval.pick import PickConfig, evaluate_picks, evaluation_markdown
 
-    names = [n for n in _object_names(args.objects or ["ycb"], args.limit) if not Path(n).is_file()]
-    if not names:
-        raise VoxgraspError("no objects to evaluate (the pick takes built-in, YCB and held-out objects)")
+    names = _object_names(args.objects or ["ycb"], args.limit)
+    files = [n for n in names if Path(n).is_file()]
+    if files:
+        raise VoxgraspError(f"--pick takes built-in, YCB and held-out objects, not mesh files: {files[0]}")
+    # the pick has its own placements, noise (the paper's), judge (the simulation) and pose (holdable)
+    unused = [opt for opt, given in (("--seeds", args.seeds != 1), ("--noise", args.noise != "paper"),
+                                     ("--judge", args.judge != "project"), ("--pose", args.pose != "holdable"),
+                                     ("--oracle", bool(args.oracle))) if given]
+    if unused:
+        raise VoxgraspError(f"--pick does not take {', '.join(unused)} (each pick: the paper's noise, the holdable pose, "
+                            "the MuJoCo pick's own verdict; placements seeded by --seed)")
     say = (lambda m: print(f"pick: {m}", file=sys.stderr, flush=True)) if show else None
     with outs:
         ev = evaluate_picks(names, args.pick, args.seed, PickConfig(plan=plan_cfg), progress=say)
