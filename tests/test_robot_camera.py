@@ -34,9 +34,9 @@ def test_a_view_the_robot_can_take_is_reached_and_reported_at_its_fk(robot):
 
 
 def test_a_view_out_of_reach_is_left_out_with_its_reason(robot):
-    wanted = np.eye(4)
-    wanted[:3, 3] = [0.0, 0.0, -2.0]  # the camera 2 m above the object, looking down... (CV: z forward)
+    wanted = np.eye(4)  # world2cam of a camera 2 m above the object looking straight down (CV: z forward)
     wanted[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    wanted[:3, 3] = -wanted[:3, :3] @ [0.0, 0.0, 2.0]
     (r,) = reach_views([wanted], obj2world=OBJ2WORLD, robot=robot)
     assert not r.reachable and "from the wanted view" in r.reason
 

@@ -31,6 +31,7 @@ def _holdable(rep: dict) -> tuple[float | None, list[str]]:
         return None, []
     if "beyond_gripper_force" in s:
         return s["voxgrasp"].get("top1_holdable", s["voxgrasp"].get("top1_takeable", s["voxgrasp"]["top1_success"])), s["beyond_gripper_force"]
+    from voxgrasp.eval.evaluate import objects_beyond_force
     from voxgrasp.sim.strict import Gripper, StrictConfig
 
     sj = s["strict_judge"]
@@ -40,7 +41,7 @@ def _holdable(rep: dict) -> tuple[float | None, list[str]]:
     rates, beyond = [], set()
     for run in runs:
         skip = set(run["summary"].get("untakeable", []))
-        heavy = {r["object"] for r in run["rows"] if max(r.get("mass_kg") or [0.0]) > limit}
+        heavy = set(objects_beyond_force(run["rows"], limit))
         beyond |= heavy
         kept = [r for r in run["rows"] if r["object"] not in skip | heavy]
         rates.append(sum(r["voxgrasp"]["top1"] for r in kept) / max(1, len(kept)))

@@ -185,6 +185,11 @@ def evaluate_object(obj: PlacedObject, config: EvalConfig = EvalConfig(), *, ext
     return row
 
 
+def objects_beyond_force(rows: list, limit: float) -> list[str]:
+    """The objects of evaluation rows judged at a mass above ``limit`` (kg; :meth:`StrictConfig.max_holdable_mass`)."""
+    return [r["object"] for r in rows if max(r.get("mass_kg") or [0.0]) > limit]
+
+
 def _mm(metres) -> float | None:
     """Metres as millimetres for JSON (None for a missing or infinite gap: nothing lies behind a pad)."""
     return round(1000 * float(metres), 3) if metres is not None and np.isfinite(metres) else None
@@ -256,7 +261,7 @@ def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(),
     beyond: list[str] = []
     if config.judge == "strict":  # too heavy for the gripper's force at the lowest friction, whatever the grasp
         limit = config.strict.max_holdable_mass()
-        beyond = [r["object"] for r in rows if max(r.get("mass_kg") or [0.0]) > limit]
+        beyond = objects_beyond_force(rows, limit)
         summary["max_holdable_mass_kg"] = round(limit, 4)
         summary["beyond_gripper_force"] = beyond
     able_rows = [r for r in takeable_rows if r["object"] not in set(beyond)]

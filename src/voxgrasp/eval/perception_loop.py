@@ -392,20 +392,38 @@ def ycb_next_view_figures(names, *, seed: int = 0, size=(640, 480), distance: fl
     return rows
 
 
+
+def _noisy_depth_views(obj, world2cams, intr, rng) -> list:
+    """The object's mesh on the desk scene rendered from each ``world2cam`` (object frame), with the sensor's noise."""
+    import trimesh
+
+    from voxgrasp.perception.depth import Camera, View
+    from voxgrasp.perception.fusion import DepthNoise, noisy_depth
+    from voxgrasp.sim.camera import SceneRenderer, desk_scene_xml
+
+    w, h = intr.width, intr.height
+    views = []
+    with tempfile.TemporaryDirectory(prefix="voxgrasp-views-") as tmp:
+        stl = Path(tmp) / "object.stl"
+        trimesh.Trimesh(obj.vertices, obj.faces, process=False).export(stl)
+        with SceneRenderer(desk_scene_xml(mesh_file=stl, desk_size=2.0), intr) as r:
+            for w2c in world2cams:
+                cam = Camera(fx=intr.fy, fy=intr.fy, cx=w / 2 - 0.5, cy=h / 2 - 0.5, width=w, height=h, cam2world=np.linalg.inv(w2c))
+                d = noisy_depth(r.render(w2c).depth, cam, DepthNoise(), rng)
+                views.append(View(np.where(d > 0, d, 0.0), cam))
+    return views
+
 def ycb_view_count_figures(names, *, view_counts=(1, 2, 4, 8), seed: int = 0, size=(640, 480), distance: float = 0.6) -> list[dict]:
     """YCB objects seen from a fixed ring of 8 noisy depth views (45° elevation, first ``n`` in the order
     0°, 180°, 90°, 270°, ...): per view count, whether the top-1 planned on the fused, completed model
     holds on the true mesh."""
-    import trimesh
-
     from voxgrasp.core.planner import PlanConfig, plan
     from voxgrasp.core.search import SearchConfig
     from voxgrasp.core.voxel_model import VoxelConfig
     from voxgrasp.eval.ycb import load_ycb
-    from voxgrasp.perception.depth import Camera, View
-    from voxgrasp.perception.fusion import DepthNoise, FusionConfig, fuse_depth_views, noisy_depth
+    from voxgrasp.perception.fusion import FusionConfig, fuse_depth_views
     from voxgrasp.perception.partial_view import partial_view_model
-    from voxgrasp.sim.camera import Intrinsics, SceneRenderer, desk_scene_xml
+    from voxgrasp.sim.camera import Intrinsics
     from voxgrasp.sim.judge import Judge
 
     pcfg = PlanConfig(search=SearchConfig(support_z=0.0))
@@ -423,17 +441,7 @@ def ycb_view_count_figures(names, *, view_counts=(1, 2, 4, 8), seed: int = 0, si
         lo[2] = 0.004
         target = [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2] / 2]
         poses = ring_poses(target, n=8, distance=distance, elevations_deg=(45.0,), start_deg=20.0 + 7.0 * seed)
-        rng = np.random.default_rng(seed)
-        with tempfile.TemporaryDirectory(prefix="voxgrasp-ycb-") as tmp:
-            stl = Path(tmp) / "object.stl"
-            trimesh.Trimesh(obj.vertices, obj.faces, process=False).export(stl)
-            with SceneRenderer(desk_scene_xml(mesh_file=stl, desk_size=2.0), intr) as r:
-                views = []
-                for k in order[: max(view_counts)]:
-                    T = np.linalg.inv(poses[k])
-                    cam = Camera(fx=intr.fy, fy=intr.fy, cx=w / 2 - 0.5, cy=h / 2 - 0.5, width=w, height=h, cam2world=T)
-                    d = noisy_depth(r.render(poses[k]).depth, cam, DepthNoise(), rng)
-                    views.append(View(np.where(d > 0, d, 0.0), cam))
+        views = _noisy_depth_views(obj, [poses[k] for k in order[: max(view_counts)]], intr, np.random.default_rng(seed))
         row = {"object": name, "seed": seed}
         for n in view_counts:
             try:
@@ -463,18 +471,15 @@ def strict_view_count_figures(names, *, view_counts=(1, 2, 4, 8), seed: int = 0,
     """
     import dataclasses
 
-    import trimesh
-
     from voxgrasp.core.config import load_config
     from voxgrasp.core.planner import plan
     from voxgrasp.core.voxel_model import VoxelConfig
     from voxgrasp.eval.masses import ycb_mass
     from voxgrasp.eval.ycb import load_ycb, observed_cloud
-    from voxgrasp.perception.depth import Camera, View
-    from voxgrasp.perception.fusion import DepthNoise, FusionConfig, fuse_depth_views, noisy_depth
+    from voxgrasp.perception.fusion import FusionConfig, fuse_depth_views
     from voxgrasp.perception.partial_view import partial_view_model
     from voxgrasp.perception.shape_error import PAPER_SHAPE_ERROR
-    from voxgrasp.sim.camera import Intrinsics, SceneRenderer, desk_scene_xml
+    from voxgrasp.sim.camera import Intrinsics
     from voxgrasp.sim.strict import StrictJudge
 
     base = load_config(None)
@@ -512,16 +517,7 @@ def strict_view_count_figures(names, *, view_counts=(1, 2, 4, 8), seed: int = 0,
         if reach is not None:
             poses = [r.world2cam for r in reach(poses) if r.reachable]
         row["views_reachable"] = len(poses)
-        rng = np.random.default_rng(seed)
-        views = []
-        with tempfile.TemporaryDirectory(prefix="voxgrasp-views-") as tmp:
-            stl = Path(tmp) / "object.stl"
-            trimesh.Trimesh(obj.vertices, obj.faces, process=False).export(stl)
-            with SceneRenderer(desk_scene_xml(mesh_file=stl, desk_size=2.0), intr) as r:
-                for T_w2c in poses[: max(view_counts)]:
-                    cam = Camera(fx=intr.fy, fy=intr.fy, cx=w / 2 - 0.5, cy=h / 2 - 0.5, width=w, height=h, cam2world=np.linalg.inv(T_w2c))
-                    d = noisy_depth(r.render(T_w2c).depth, cam, DepthNoise(), rng)
-                    views.append(View(np.where(d > 0, d, 0.0), cam))
+        views = _noisy_depth_views(obj, poses[: max(view_counts)], intr, np.random.default_rng(seed))
         for n in view_counts:
             if n > len(views):
                 row[f"views_{n}"] = "fewer views reachable"
