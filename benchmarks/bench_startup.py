@@ -23,6 +23,15 @@ __all__ = ["bench_startup", "process_times"]
 #: the command timed, as a user types it
 PLAN_BOX = ["plan", "--object", "box"]
 
+#: a process that does nothing but what every numba-cached program must: import numpy and numba, load one
+#: function from numba's on-disk cache (numba then fills its typing and target registries, a fixed cost) and
+#: call it.  Its cache lands in ``__pycache__`` of the working directory (the untimed warm-up run fills it).
+NUMBA_FLOOR = (
+    "import pathlib, sys; p = pathlib.Path('numba_floor.py'); p.exists() or p.write_text("
+    "'import numba\\n@numba.njit(cache=True)\\ndef f(x):\\n    return x + 1\\n'); "
+    "sys.path.insert(0, '.'); import numpy, numba_floor; numba_floor.f(1.0)"
+)
+
 
 def _voxgrasp_command() -> list[str]:
     """The ``voxgrasp`` console script beside this interpreter, else the same entry point through ``-c``."""
@@ -69,6 +78,7 @@ def bench_startup(repeat: int, *, tmp: str | os.PathLike) -> str:
     import_t = process_times([sys.executable, "-c", "import voxgrasp"], repeat, cwd=tmp)
     bare_t = process_times([sys.executable, "-c", "pass"], repeat, cwd=tmp)
     numpy_t = process_times([sys.executable, "-c", "import numpy"], repeat, cwd=tmp)
+    floor_t = process_times([sys.executable, "-c", NUMBA_FLOOR], repeat, cwd=tmp)
 
     def row(label, t, verdict):
         wall, cpu = t[:, 0], t[:, 1]
@@ -80,13 +90,18 @@ def bench_startup(repeat: int, *, tmp: str | os.PathLike) -> str:
         row("`voxgrasp plan --object box --config paper`", paper_t, "–"),
         row("`python -c 'import voxgrasp'`", import_t, "–"),
         row("`python -c 'import numpy'` (for scale)", numpy_t, "–"),
+        row("numba's floor: one trivial `@njit(cache=True)` function loaded from its cache and called", floor_t,
+            f"the floor of any numba-cached process: {'below' if np.median(floor_t[:, 0]) <= target else 'above'} {target:g} s"),
         row("`python -c 'pass'` (the interpreter alone)", bare_t, "–"),
     ]
     header = ["fresh process", "median wall s", "wall range s", "median CPU s (user + sys)", "target (issue 26: warm process)"]
     out = ["| " + " | ".join(header) + " |", "|---|---:|---:|---:|---:|"] + ["| " + " | ".join(r) + " |" for r in rows]
     return (f"Median of {max(1, repeat)} fresh processes after one warm-up run; the planning configuration is the preset "
             "`default` (what `voxgrasp plan` uses: three pad positions, the 2 mm surface clearance, no robot, no model trial), "
-            "and beside it the paper's method.\n\n" + "\n".join(out) + "\n\n"
+            "and beside it the paper's method.  The numba row is what any process that loads numba-compiled code from "
+            "numba's cache pays before it does any work (import numba, and on the first cached function numba fills "
+            "its typing and lowering registries, which imports scipy.linalg for its BLAS check): the warm-process "
+            "target cannot be met while the kernels load through numba at run time.\n\n" + "\n".join(out) + "\n\n"
             + import_profile(_voxgrasp_command() + PLAN_BOX, cwd=tmp))
 
 

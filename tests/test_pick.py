@@ -120,6 +120,22 @@ def test_a_too_heavy_object_fails_at_the_lift_with_its_reason():
     assert all(s["success"] for s in stages[:-1])
 
 
+def test_a_pick_at_the_desks_end_carries_sideways():
+    from voxgrasp.eval.pick import PickConfig, run_pick
+    from voxgrasp.sim.pick import PickSimConfig as SimCfg
+
+    # 0.13 m from the desk's west end (x 3.6): the base stands west of the desk, so carrying along the desk
+    # (+x) would drive it into the desk and -x puts the object off it; the drop-off is found sideways
+    res = run_pick(PickConfig(object_pose=(3.73, 2.58, 0.0, 2.59)), sim_config=SimCfg(render=False))
+    report = res.report
+    assert report["success"], report["stages"]
+    drop = np.array(report["drop_off_m"])
+    assert abs(drop[0] - 3.73) < 1e-6 and 0.2 - 1e-6 <= abs(drop[1] - 2.58) <= 0.3 + 1e-6
+    # a base path or desk edge that rules a drop-off out is named with it
+    for c in report["candidates"]:
+        assert not c["rejected"].startswith("no drop-off") or "(" in c["rejected"].split(":", 1)[1]
+
+
 def test_random_placements_lie_on_the_desk_and_repeat_with_the_seed():
     from voxgrasp.eval.pick import evaluation_markdown, random_placements
     from voxgrasp.robot.base_motion import example_room_path

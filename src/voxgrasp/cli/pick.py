@@ -36,7 +36,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     s.add_argument("--start", help="the base's start pose x,y,yaw (m, rad; default the room's 1,4,0)")
     s.add_argument("--object-pose", help="the object on the desk x,y,z,yaw (m above the desk top, rad; default 4.1,2.5,0,0)")
     s.add_argument("--desk-height", type=float, default=0.75, help="desk top above the floor, m (REP 103: z = 0 the floor)")
-    s.add_argument("--drop", help="where to place the object x,y (m; default 0.2-0.3 m along the desk)")
+    s.add_argument("--drop", help="where to place the object x,y (m; default 0.2-0.3 m from the pick point, along the desk first)")
     s.add_argument("--out", default="pick-out", help="output folder: pick.json and pick-strip.png")
     s.add_argument("--no-render", action="store_true", help="no picture strip (no OpenGL needed)")
     s.add_argument("--placements", type=count(0, 1000), default=0,

@@ -168,11 +168,17 @@ def _traj_contacts(robot, qs: np.ndarray, env, caps, carried: np.ndarray | None,
 
 
 def _drop_candidates(cfg: PickConfig, rect: np.ndarray, obj_xy: np.ndarray) -> list:
+    """Drop-offs to try in turn: ``cfg.drop_off`` alone, else 0.3 and 0.2 m from the pick point along the desk's
+    long axis, then along its short axis, then along the diagonals (each shift is also the base's, so a base
+    that stands at the desk's end can still carry sideways)."""
     if cfg.drop_off:
         return [np.asarray(cfg.drop_off, dtype=np.float64)]
     long_x = (rect[1] - rect[0]) >= (rect[3] - rect[2])
     axis = np.array([1.0, 0.0]) if long_x else np.array([0.0, 1.0])
-    return [obj_xy + d * axis for d in (-0.3, 0.3, -0.2, 0.2)]
+    side = axis[::-1].copy()
+    diagonals = [(a * axis + b * side) / math.sqrt(2.0) for a in (-1.0, 1.0) for b in (-1.0, 1.0)]
+    return ([obj_xy + d * axis for d in (-0.3, 0.3, -0.2, 0.2)] + [obj_xy + d * side for d in (-0.3, 0.3, -0.2, 0.2)]
+            + [obj_xy + d * u for d in (0.3, 0.2) for u in diagonals])
 
 
 def pick_object(name: str, seed: int):
@@ -292,17 +298,20 @@ def run_pick(cfg: PickConfig = PickConfig(), *, sim_config=None, progress=None) 
                           + ", ".join(sorted({f"{h[0]}:{h[1]}-{h[2]}" for h in hits}))})
             continue
         # the drop-off: the base moved with the object, the arm as at the grasp
-        place = None
+        place, drop_why = None, []
         for drop in _drop_candidates(cfg, rect, obj2world[:2, 3]):
             shift = drop - obj2world[:2, 3]
             moved = solid[:, :2] + shift
+            at = f"({drop[0]:.2f}, {drop[1]:.2f})"
             if not ((moved[:, 0] > rect[0] + 0.01).all() and (moved[:, 0] < rect[1] - 0.01).all()
                     and (moved[:, 1] > rect[2] + 0.01).all() and (moved[:, 1] < rect[3] - 0.01).all()):
+                drop_why.append(f"{at} off the desk")
                 continue
             base_place = pl.base + np.array([shift[0], shift[1], 0.0])
             field_ = cost_field(grid, pl.base, footprint=cfg.base.footprint())
             f4, path = field_.path_f4(base_place)
             if path is None:
+                drop_why.append(f"{at} no base path")
                 continue
             qp = traj.q.copy()
             qp[:, :2] += shift
@@ -313,12 +322,13 @@ def run_pick(cfg: PickConfig = PickConfig(), *, sim_config=None, progress=None) 
                 ph += _traj_contacts(robot, qp[i0 : i1 + 1], env_p, cfg.capsules, carried, qp[traj.stages[1][2]],
                                      cfg.check_every)
             if ph:
+                drop_why.append(f"{at} arm contacts " + ", ".join(sorted({f"{h[0]}-{h[1]}" for h in ph})))
                 continue
             place = (drop, base_place, path, f4)
             break
         if place is None:
             tried.append({**entry, "rejected": "no drop-off on the desk whose base pose is clear, reachable and "
-                                               "lets the arm place without contacts"})
+                                               "lets the arm place without contacts: " + "; ".join(drop_why)})
             continue
         chosen = (F, pl, g, traj, place)
         tried.append({**entry, "rejected": ""})
