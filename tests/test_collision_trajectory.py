@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from voxgrasp.robot.base_motion import OccupancyMap
@@ -29,6 +29,8 @@ vec = st.lists(st.floats(-1, 1), min_size=3, max_size=3).map(np.array)
 
 @settings(max_examples=80, deadline=None)
 @given(vec, vec, vec, vec)
+@example(np.array([0.0, 0.0, 5.287865867902867e-09]), np.zeros(3), np.zeros(3), np.zeros(3))  # a 5 nm segment
+@example(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 5.287865867902867e-09]), np.array([1.0, 0.0, 0.0]))
 def test_segment_distance_is_the_sampled_minimum(p1, q1, p2, q2):
     t = np.linspace(0, 1, 401)
     a = p1 + t[:, None] * (q1 - p1)
@@ -125,9 +127,17 @@ def grasp_q(mobile):
     return _q(mobile, (0.0, 1.25, -0.6, 1.75, 0.3))
 
 
-def test_pick_trajectory_stays_within_the_limits_and_passes_its_waypoints(mobile, grasp_q):
+def _rotation_deg(Ra, Rb) -> float:
+    # the angle from the relative rotation's axis-angle vector (scipy), an independent formula
+    from scipy.spatial.transform import Rotation
+
+    return math.degrees(Rotation.from_matrix(Ra.T @ Rb).magnitude())
+
+
+@pytest.mark.parametrize("carry_pose", ["hold", "level", "fixed"])
+def test_pick_trajectory_stays_within_the_limits_and_passes_its_waypoints(mobile, grasp_q, carry_pose):
     cfg = TrajectoryConfig(dt=0.005)
-    traj, why = pick_trajectory(mobile, grasp_q, 0.03, cfg)
+    traj, why = pick_trajectory(mobile, grasp_q, 0.03, cfg, carry_pose=carry_pose)
     assert traj is not None, why
     assert limit_violations(mobile, traj) == []
     assert [s[0] for s in traj.stages] == ["reach", "approach", "lift", "carry"]
@@ -140,7 +150,14 @@ def test_pick_trajectory_stays_within_the_limits_and_passes_its_waypoints(mobile
     np.testing.assert_allclose(traj.q[:, :3], np.broadcast_to(grasp_q[:3], traj.q[:, :3].shape))
     # home first, carry last, the grasp configuration where the approach ends
     np.testing.assert_allclose(traj.q[0, 3:], KATANA_HOME, atol=1e-12)
-    np.testing.assert_allclose(traj.q[-1, 3:], KATANA_CARRY, atol=1e-12)
+    lifted = mobile.hand_pose(traj.waypoints["lift"])
+    if carry_pose == "fixed":
+        np.testing.assert_allclose(traj.q[-1, 3:], KATANA_CARRY, atol=1e-12)
+    elif carry_pose == "hold":
+        np.testing.assert_allclose(traj.q[-1], traj.waypoints["lift"], atol=1e-12)
+    else:  # folded over the base (the carry's shoulder), the hand turned as lifted
+        assert traj.q[-1, 4] == KATANA_CARRY[1]
+        assert _rotation_deg(mobile.hand_pose(traj.q[-1])[:3, :3], lifted[:3, :3]) < 1e-5
     i_app = [s for s in traj.stages if s[0] == "approach"][0]
     np.testing.assert_allclose(traj.q[i_app[2]], grasp_q, atol=1e-12)
     # the approach and lift keep the hand near their straight lines
@@ -252,3 +269,32 @@ def test_the_planner_stage_rescores_and_checks_the_arm_when_asked():
         assert g.terms["F1"] == pl.grasp_terms["F1"] and g.terms["F2"] == pl.grasp_terms["F2"]
         np.testing.assert_allclose(robot.hand_pose(pl.q), object_pose(*rc.object_pose) @ g.hand2obj, atol=1e-9)
         assert arm_contacts(robot, pl.q, env) == []
+
+
+@given(st.lists(st.floats(-1.0, 1.0), min_size=5, max_size=5))
+@settings(max_examples=40, deadline=None)
+def test_the_level_carry_turns_the_hand_as_lifted_or_is_none(mobile, u):
+    from voxgrasp.robot.trajectory import orientation_keeping_carry
+
+    # any lift configuration within the limits; the carry's shoulder and elbow from KATANA_CARRY
+    lo, hi = mobile.lower[3:], mobile.upper[3:]
+    q_lift = _q(mobile, tuple(lo + (np.asarray(u) + 1.0) / 2.0 * (hi - lo)))
+    q_carry = _q(mobile, KATANA_CARRY)
+    q = orientation_keeping_carry(mobile, q_lift, q_carry)
+    # the Katana's third lift turns the other way about the common axis (URDF): the hand's pitch is
+    # q2 + q3 - q4.  An oracle independent of the function: a pitch the carry's shoulder and the elbow's and
+    # wrist's limits cannot make up has no level carry; any other has one
+    pitch = q_lift[4] + q_lift[5] - q_lift[6]
+    reachable = (lo[2] - hi[3] <= pitch - KATANA_CARRY[1] <= hi[2] - lo[3])
+    assert (q is not None) == reachable
+    if q is not None:
+        assert (q >= mobile.lower - 1e-12).all() and (q <= mobile.upper + 1e-12).all()
+        assert _rotation_deg(mobile.hand_pose(q)[:3, :3], mobile.hand_pose(q_lift)[:3, :3]) < 1e-5
+        assert q[3] == q_lift[3] and q[7] == q_lift[7] and q[4] == KATANA_CARRY[1]
+
+
+def test_an_unknown_carry_pose_is_refused():
+    from voxgrasp.core.errors import VoxgraspError
+
+    with pytest.raises(VoxgraspError, match="carry_poses"):
+        TrajectoryConfig(carry_poses=("tucked",))

@@ -167,6 +167,72 @@ def _traj_contacts(robot, qs: np.ndarray, env, caps, carried: np.ndarray | None,
     return sorted(hits)
 
 
+def _trajectory_hits(robot, traj, env, solid: np.ndarray, opening: float, hand, cfg: PickConfig) -> list:
+    """Contacts of a pick's trajectory (stage, part, other): the arm's capsules at every ``check_every``-th sample
+    of every stage (with the object's solid carried along in the lift and carry), and the open jaw along the
+    reach (joint space) against the object and the desk."""
+    q_grasp = traj.waypoints["grasp"]
+    hits = []
+    for name, i0, i1 in traj.stages:
+        carried = solid if name in ("lift", "carry") else None
+        e = env if carried is None else dataclasses.replace(env, object_points=np.zeros((0, 3)))
+        hits += [(name,) + h for h in _traj_contacts(robot, traj.q[i0 : i1 + 1], e, cfg.capsules, carried,
+                                                     q_grasp, cfg.check_every)]
+    i0, i1 = [(a, b) for n_, a, b in traj.stages if n_ == "reach"][0]
+    for k in sorted(set(range(i0, i1 + 1, max(1, cfg.check_every))) | {i1}):
+        hits += [("reach",) + h for h in hand_contacts(robot.hand_pose(traj.q[k]), opening, hand, env)]
+    return hits
+
+
+def _drop_off(robot, traj, cfg: PickConfig, grid, env, rect: np.ndarray, solid: np.ndarray, obj_xy: np.ndarray,
+              base: np.ndarray):
+    """The first drop-off (:func:`_drop_candidates`) where the object stays on the desk, the base moved with it
+    keeps its footprint clear and can be driven there, the arm in its carry configuration and the held object
+    touch nothing along that drive (every 5 cm), and the lift and carry reversed there place it without contacts.
+
+    Returns
+    -------
+    ((drop xy, base pose at the drop, base path, its F4) or None, the rejected drop-offs' reasons)
+    """
+    why = []
+    env_p = dataclasses.replace(env, object_points=np.zeros((0, 3)))
+    q_grasp = traj.waypoints["grasp"]
+    q_carry = traj.waypoints["carry"]
+    field_ = cost_field(grid, base, footprint=cfg.base.footprint())
+    for drop in _drop_candidates(cfg, rect, obj_xy):
+        shift = drop - obj_xy
+        moved = solid[:, :2] + shift
+        at = f"({drop[0]:.2f}, {drop[1]:.2f})"
+        if not ((moved[:, 0] > rect[0] + 0.01).all() and (moved[:, 0] < rect[1] - 0.01).all()
+                and (moved[:, 1] > rect[2] + 0.01).all() and (moved[:, 1] < rect[3] - 0.01).all()):
+            why.append(f"{at} off the desk")
+            continue
+        base_place = base + np.array([shift[0], shift[1], 0.0])
+        f4, path = field_.path_f4(base_place)
+        if path is None:
+            why.append(f"{at} no base path")
+            continue
+        # the drive with the arm in its carry configuration, the object held (the yaw stays: a translation)
+        seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        s = np.linspace(0.0, cum[-1], max(2, int(math.ceil(cum[-1] / 0.05)) + 1))
+        drive = np.repeat(q_carry[None], len(s), axis=0)
+        drive[:, 0] = np.interp(s, cum, path[:, 0])
+        drive[:, 1] = np.interp(s, cum, path[:, 1])
+        ph = [("drive",) + h for h in _traj_contacts(robot, drive, env_p, cfg.capsules, solid, q_grasp, 1)]
+        qp = traj.q.copy()
+        qp[:, :2] += shift
+        for name, i0, i1 in traj.stages:
+            carried = solid + np.array([shift[0], shift[1], 0.0]) if name in ("lift", "carry") else None
+            ph += [(name,) + h for h in _traj_contacts(robot, qp[i0 : i1 + 1], env_p, cfg.capsules, carried,
+                                                       qp[traj.stages[1][2]], cfg.check_every)]
+        if ph:
+            why.append(f"{at} arm contacts " + ", ".join(sorted({f"{h[0]}:{h[1]}-{h[2]}" for h in ph})))
+            continue
+        return (drop, base_place, path, f4), why
+    return None, why
+
+
 def _drop_candidates(cfg: PickConfig, rect: np.ndarray, obj_xy: np.ndarray) -> list:
     """Drop-offs to try in turn: ``cfg.drop_off`` alone, else 0.3 and 0.2 m from the pick point along the desk's
     long axis, then along its short axis, then along the diagonals (each shift is also the base's, so a base
@@ -275,64 +341,33 @@ def run_pick(cfg: PickConfig = PickConfig(), *, sim_config=None, progress=None) 
     hand = pc.hand
     for F, pl, g in placements[: cfg.candidates]:
         entry = {"F": round(float(F), 6), "base_pose": [round(float(v), 6) for v in pl.base]}
-        traj, why = pick_trajectory(robot, pl.q, hand.approach_distance, cfg.trajectory)
-        if traj is None:
-            tried.append({**entry, "rejected": why})
-            continue
-        q_grasp = traj.waypoints["grasp"]
-        hits = []
-        for name, i0, i1 in traj.stages:
-            carried = solid if name in ("lift", "carry") else None
-            e = env if carried is None else dataclasses.replace(env, object_points=np.zeros((0, 3)))
-            hits += [(name,) + h for h in _traj_contacts(robot, traj.q[i0 : i1 + 1], e, cfg.capsules, carried,
-                                                         q_grasp, cfg.check_every)]
         # the open jaw on its way to the pre-grasp pose (joint space, not a straight line) against the object, desk
         opening = float(pl.jaw_opening) if np.isfinite(pl.jaw_opening) else \
             min(hand.max_opening, float(g.width) + 2 * (hand.approach_clearance if g.clearance is None else g.clearance))
-        i0, i1 = [(a, b) for n_, a, b in traj.stages if n_ == "reach"][0]
-        for k in sorted(set(range(i0, i1 + 1, max(1, cfg.check_every))) | {i1}):
-            hits += [("reach",) + h for h in hand_contacts(robot.hand_pose(traj.q[k]), opening, hand, env)]
-        if hits:
-            hits = sorted(set(hits))
-            tried.append({**entry, "rejected": "arm contact along the trajectory: "
-                          + ", ".join(sorted({f"{h[0]}:{h[1]}-{h[2]}" for h in hits}))})
-            continue
-        # the drop-off: the base moved with the object, the arm as at the grasp
-        place, drop_why = None, []
-        for drop in _drop_candidates(cfg, rect, obj2world[:2, 3]):
-            shift = drop - obj2world[:2, 3]
-            moved = solid[:, :2] + shift
-            at = f"({drop[0]:.2f}, {drop[1]:.2f})"
-            if not ((moved[:, 0] > rect[0] + 0.01).all() and (moved[:, 0] < rect[1] - 0.01).all()
-                    and (moved[:, 1] > rect[2] + 0.01).all() and (moved[:, 1] < rect[3] - 0.01).all()):
-                drop_why.append(f"{at} off the desk")
+        why_not = []
+        for carry_pose in cfg.trajectory.carry_poses:
+            traj, why = pick_trajectory(robot, pl.q, hand.approach_distance, cfg.trajectory, carry_pose=carry_pose)
+            if traj is None:
+                why_not.append(f"{carry_pose} carry: {why}" if why.startswith("carry") else why)
+                if why.startswith("carry"):
+                    continue
+                break  # before the carry: the same for every carry pose
+            hits = sorted(set(_trajectory_hits(robot, traj, env, solid, opening, hand, cfg)))
+            if hits:
+                why_not.append(f"{carry_pose} carry: arm contact along the trajectory: "
+                               + ", ".join(sorted({f"{h[0]}:{h[1]}-{h[2]}" for h in hits})))
                 continue
-            base_place = pl.base + np.array([shift[0], shift[1], 0.0])
-            field_ = cost_field(grid, pl.base, footprint=cfg.base.footprint())
-            f4, path = field_.path_f4(base_place)
-            if path is None:
-                drop_why.append(f"{at} no base path")
+            place, drop_why = _drop_off(robot, traj, cfg, grid, env, rect, solid, obj2world[:2, 3], pl.base)
+            if place is None:
+                why_not.append(f"{carry_pose} carry: no drop-off on the desk whose base pose is clear, reachable and "
+                               "lets the arm carry and place without contacts: " + "; ".join(drop_why))
                 continue
-            qp = traj.q.copy()
-            qp[:, :2] += shift
-            env_p = dataclasses.replace(env, object_points=np.zeros((0, 3)))
-            ph = []
-            for name, i0, i1 in traj.stages:
-                carried = solid + np.array([shift[0], shift[1], 0.0]) if name in ("lift", "carry") else None
-                ph += _traj_contacts(robot, qp[i0 : i1 + 1], env_p, cfg.capsules, carried, qp[traj.stages[1][2]],
-                                     cfg.check_every)
-            if ph:
-                drop_why.append(f"{at} arm contacts " + ", ".join(sorted({f"{h[0]}-{h[1]}" for h in ph})))
-                continue
-            place = (drop, base_place, path, f4)
+            chosen = (F, pl, g, traj, place)
             break
-        if place is None:
-            tried.append({**entry, "rejected": "no drop-off on the desk whose base pose is clear, reachable and "
-                                               "lets the arm place without contacts: " + "; ".join(drop_why)})
-            continue
-        chosen = (F, pl, g, traj, place)
-        tried.append({**entry, "rejected": ""})
-        break
+        tried.append({**entry, "rejected": "" if chosen else "; ".join(why_not),
+                      **({"carry_pose": carry_pose} if chosen else {})})
+        if chosen:
+            break
     timings["trajectories"] = time.perf_counter() - t2
     report = {
         "object": cfg.object, "seed": cfg.seed, "map": map_path, "desk_height_m": cfg.desk_height,

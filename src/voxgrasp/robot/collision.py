@@ -123,27 +123,29 @@ def link_capsules(robot, q: np.ndarray, config: CapsuleConfig = CapsuleConfig())
 
 
 def segment_distance(p1, q1, p2, q2) -> float:
-    """Shortest distance between segments p1–q1 and p2–q2 (3-D, m)."""
+    """Shortest distance between segments p1–q1 and p2–q2 (3-D, m).
+
+    The smaller of the four end-to-segment distances and, when the lines are not parallel and their closest
+    points lie inside both segments, the distance between those: exact for parallel, nearly parallel and
+    zero-length segments alike (the shortest distance involves an end unless it is between interiors).
+    """
+    p1, q1, p2, q2 = (np.asarray(x, dtype=np.float64) for x in (p1, q1, p2, q2))
     d1, d2, r = q1 - p1, q2 - p2, p1 - p2
-    a, e, f = float(d1 @ d1), float(d2 @ d2), float(d2 @ r)
-    if a <= 1e-15 and e <= 1e-15:
-        return float(np.linalg.norm(r))
-    if a <= 1e-15:
-        s, t = 0.0, min(max(f / e, 0.0), 1.0)
-    else:
-        c = float(d1 @ r)
-        if e <= 1e-15:
-            t, s = 0.0, min(max(-c / a, 0.0), 1.0)
-        else:
-            b = float(d1 @ d2)
-            den = a * e - b * b
-            s = min(max((b * f - c * e) / den, 0.0), 1.0) if den > 1e-15 else 0.0
-            t = (b * s + f) / e
-            if t < 0.0:
-                t, s = 0.0, min(max(-c / a, 0.0), 1.0)
-            elif t > 1.0:
-                t, s = 1.0, min(max((b - c) / a, 0.0), 1.0)
-    return float(np.linalg.norm((p1 + d1 * s) - (p2 + d2 * t)))
+    a, e = float(d1 @ d1), float(d2 @ d2)
+
+    def to_segment(p, o, d, dd):
+        s = 0.0 if dd == 0.0 else min(max(float((p - o) @ d) / dd, 0.0), 1.0)
+        return float(np.linalg.norm(p - (o + s * d)))
+
+    best = min(to_segment(p1, p2, d2, e), to_segment(q1, p2, d2, e), to_segment(p2, p1, d1, a), to_segment(q2, p1, d1, a))
+    if a > 0.0 and e > 0.0:
+        b, c, f = float(d1 @ d2), float(d1 @ r), float(d2 @ r)
+        den = a * e - b * b
+        if den > 1e-12 * a * e:
+            s, t = (b * f - c * e) / den, (a * f - b * c) / den
+            if 0.0 <= s <= 1.0 and 0.0 <= t <= 1.0:
+                best = min(best, float(np.linalg.norm((p1 + s * d1) - (p2 + t * d2))))
+    return best
 
 
 def _point_box_distance(p: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

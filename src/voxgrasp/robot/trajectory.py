@@ -14,8 +14,9 @@ With the base standing at the grasp's base pose, the arm goes
    seeded from the previous, the base fixed);
 3. (the jaw closes: no arm motion);
 4. ``lift``: straight up by ``lift_height`` (IK along the line likewise);
-5. ``carry``: to the carry configuration (``carry`` joints, the object held
-   over the base), in joint space.
+5. ``carry``: to the carry configuration (:data:`CARRY_POSES`: the arm held
+   as lifted, folded over the base with the hand turned as lifted, or the
+   ``carry`` joints), in joint space.
 
 Each stage is a piecewise-linear path in joint space through its waypoints,
 timed by one cosine profile ``s(t) = (1 − cos(π t / T)) / 2`` over its whole
@@ -36,7 +37,7 @@ import numpy as np
 from voxgrasp.core.errors import VoxgraspError
 
 __all__ = ["TrajectoryConfig", "Trajectory", "KATANA_HOME", "KATANA_CARRY", "pick_trajectory", "time_path",
-           "limit_violations"]
+           "limit_violations", "orientation_keeping_carry", "CARRY_POSES"]
 
 #: The Katana's arm folded over its base (rad; pan, three lifts, wrist roll): the gripper up above the mount.
 KATANA_HOME = (0.0, 2.0, -2.2, -1.8, 0.0)
@@ -53,6 +54,11 @@ class TrajectoryConfig:
     ----------
     home, carry : tuple of float
         Arm joints (rad) folded over the base, and carrying (the object over the base).
+    carry_poses : tuple of str
+        The carry configurations a pick tries in turn (names in :data:`CARRY_POSES`): ``hold`` the arm as
+        lifted (the base alone carries; the held object is not swung about its grasp), ``level`` folded over
+        the base with the hand turned as lifted (:func:`orientation_keeping_carry`), ``fixed`` the ``carry``
+        joints.
     lift_height : float
         How far the hand rises after closing, m.
     standoff : float
@@ -69,6 +75,7 @@ class TrajectoryConfig:
 
     home: tuple = KATANA_HOME
     carry: tuple = KATANA_CARRY
+    carry_poses: tuple = ("hold", "level", "fixed")
     lift_height: float = 0.10
     standoff: float = 0.06
     line_samples: int = 6
@@ -79,6 +86,10 @@ class TrajectoryConfig:
     def __post_init__(self) -> None:
         object.__setattr__(self, "home", tuple(float(x) for x in self.home))
         object.__setattr__(self, "carry", tuple(float(x) for x in self.carry))
+        object.__setattr__(self, "carry_poses", tuple(self.carry_poses))
+        unknown = [m for m in self.carry_poses if m not in CARRY_POSES]
+        if not self.carry_poses or unknown:
+            raise VoxgraspError(f"trajectory carry_poses must name some of {sorted(CARRY_POSES)} (got {list(self.carry_poses)})")
         if not 0 < self.speed_fraction <= 1:
             raise VoxgraspError("trajectory speed_fraction must be in (0, 1]")
         if self.dt <= 0 or self.lift_height < 0 or self.line_samples < 2 or self.line_tolerance <= 0:
@@ -200,8 +211,71 @@ def _line(robot, q_from: np.ndarray, start: np.ndarray, end: np.ndarray, n: int,
     return np.array(qs), ""
 
 
+def orientation_keeping_carry(robot, q_lift: np.ndarray, q_carry: np.ndarray, tol_deg: float = 0.5) -> np.ndarray | None:
+    """The carry configuration with the hand turned as at ``q_lift``, or None.
+
+    For an arm of a pan, three lifts about parallel axes and a wrist roll (the Katana): the pan and the roll
+    from ``q_lift``, the first two lifts from ``q_carry``, and the third making the three lifts' sum (each
+    with its axis' sense, found by probing the forward kinematics) what it was at the lift, so that the hand's
+    rotation is the lift's (where the third would pass its limit it stops there and the second makes up the
+    rest).  Checked by forward kinematics (the rotation within ``tol_deg``
+    of the lift's): None for another arm, or when no such configuration is within the joint limits.
+
+    Parameters
+    ----------
+    robot : Robot
+    q_lift, q_carry : ndarray (nq,)
+        The whole chain (base joints first), rad.
+    """
+    nb = robot.n_base
+    if robot.nq - nb != 5:
+        return None
+    q = np.array(q_carry, dtype=np.float64)
+    q[nb] = q_lift[nb]
+    q[nb + 4] = q_lift[nb + 4]
+    # each lift's sense about the common axis, relative to the first (an axis may point the other way):
+    # turning the first by +d and lift i by -sign d leaves the hand's rotation as it was
+    sign = [1.0, 1.0, 1.0]
+    for i in (1, 2):
+        for sg in (1.0, -1.0):
+            probe = np.array(q_lift, dtype=np.float64)
+            probe[nb + 1] += 0.1
+            probe[nb + 1 + i] -= sg * 0.1
+            if _rotation_deg(robot.hand_pose(probe), robot.hand_pose(q_lift)) < 1e-6:
+                sign[i] = sg
+                break
+        else:
+            return None  # not parallel lifts
+    # the third lift makes up the (signed) sum; where that is beyond its limits, the elbow takes the rest
+    total = sum(sign[i] * q_lift[nb + 1 + i] for i in range(3))
+    q[nb + 3] = float(np.clip((total - q[nb + 1] - sign[1] * q[nb + 2]) / sign[2], robot.lower[nb + 3], robot.upper[nb + 3]))
+    q[nb + 2] = (total - q[nb + 1] - sign[2] * q[nb + 3]) / sign[1]
+    if not (robot.lower[nb + 2] <= q[nb + 2] <= robot.upper[nb + 2]):
+        return None
+    return q if _rotation_deg(robot.hand_pose(q), robot.hand_pose(q_lift)) <= tol_deg else None
+
+
+def _rotation_deg(A: np.ndarray, B: np.ndarray) -> float:
+    """The angle between two poses' rotations (4×4 or 3×3), degrees (from ‖Rb − Ra‖ = 2√2 sin(θ/2): precise for
+    small angles, where the trace's arccos is not)."""
+    chord = float(np.linalg.norm(B[:3, :3] - A[:3, :3])) / (2.0 * math.sqrt(2.0))
+    return math.degrees(2.0 * math.asin(min(1.0, chord)))
+
+
+def _hold_carry(robot, q_lift: np.ndarray, q_carry: np.ndarray) -> np.ndarray:
+    return np.array(q_lift, dtype=np.float64)
+
+
+def _fixed_carry(robot, q_lift: np.ndarray, q_carry: np.ndarray) -> np.ndarray:
+    return np.array(q_carry, dtype=np.float64)
+
+
+#: Carry configurations by name: f(robot, q_lift, q_carry) -> the carry configuration (nq,) or None (none exists).
+CARRY_POSES = {"hold": _hold_carry, "level": orientation_keeping_carry, "fixed": _fixed_carry}
+
+
 def pick_trajectory(robot, q_grasp: np.ndarray, approach_distance: float, config: TrajectoryConfig = TrajectoryConfig(),
-                    ik=None) -> tuple[Trajectory | None, str]:
+                    ik=None, carry_pose: str | None = None) -> tuple[Trajectory | None, str]:
     """The arm's trajectory for one grasp, the base standing at ``q_grasp``'s base pose.
 
     Parameters
@@ -213,10 +287,12 @@ def pick_trajectory(robot, q_grasp: np.ndarray, approach_distance: float, config
         How far back along the approach the pre-grasp pose is, m.
     config : TrajectoryConfig
     ik : IKConfig, optional
+    carry_pose : str, optional
+        A name in :data:`CARRY_POSES`; default ``config.carry_poses[0]``.
 
     Returns
     -------
-    (Trajectory, "") or (None, reason)
+    (Trajectory, "") or (None, reason); a reason about the carry starts with "carry".
     """
     from voxgrasp.robot.inverse_kinematics import IKConfig, solve_ik
 
@@ -257,6 +333,12 @@ def pick_trajectory(robot, q_grasp: np.ndarray, approach_distance: float, config
     if len(config.home) != robot.nq - nb or len(config.carry) != robot.nq - nb:
         raise VoxgraspError(f"trajectory home and carry need {robot.nq - nb} arm joints")
     q_home, q_carry = arm(np.array(config.home)), arm(np.array(config.carry))
+    carry_pose = config.carry_poses[0] if carry_pose is None else carry_pose
+    if carry_pose not in CARRY_POSES:
+        raise VoxgraspError(f"unknown carry pose {carry_pose!r}: one of {sorted(CARRY_POSES)}")
+    q_carry = CARRY_POSES[carry_pose](robot, lift[-1], q_carry)
+    if q_carry is None:
+        return None, f"carry: no {carry_pose} carry configuration within the joint limits"
     vmax = np.asarray(robot.model.velocityLimit, dtype=np.float64)
     reach = [np.array([q_home, q_pre])] if in_line is None else [np.array([q_home, in_line[0]]), in_line]
     parts = [("reach", reach), ("approach", [line]), ("lift", [lift]),

@@ -32,7 +32,7 @@ STAGE_CHECKS = {
     "approach": "the hand reaches the grasp pose (1 cm) with no arm contact",
     "close": "both pads touch the object",
     "lift": "the object rose at least lift_height - slip_tolerance, between both pads",
-    "carry": "the object stays between both pads, off the desk, as the arm folds and the base drives to the drop-off",
+    "carry": "the object stays between both pads, off the desk, as the arm goes to its carry configuration and the base drives to the drop-off",
     "place": "the object rests on the desk within 3 cm of the drop-off, tilted less than 15 degrees, the hand away",
 }
 
