@@ -160,3 +160,27 @@ def test_cli_bad_robot_input(tmp_path, capsys, argv, match):
 def test_no_base_pose_can_reach_the_object(box):
     with pytest.raises(VoxgraspError, match="no base pose around the object"):
         _plan(box, name="katana-mobile", map=example_room_path(), start=EXAMPLE_ROOM_START, object_pose=(9.0, 9.0, 0.0, 0.0))
+
+
+def test_base_poses_include_the_shoulder_pressed_against_the_desk():
+    """The fixed rings (0.15 m + 0.1 m steps from the grasp) stand 0.16 m off the desk's south edge behind a grasp
+    0.19 m from it; the poses with the shoulder as near as the footprint allows (0.10 m: disc 0.25 m, shoulder
+    0.15 m ahead of its centre) must be among the candidates, since the Katana's short reach over the desk
+    (its shoulder 5 cm above the top) often has no other pose (docs/pick-eval: 4 of 15 failed picks plan so)."""
+    from voxgrasp.robot.base_motion import example_room_path
+    from voxgrasp.robot.search import _bases
+
+    cfg = RobotSearchConfig(name="katana-mobile", map=example_room_path(), start=(1.0, 4.0, 0.0),
+                            object_pose=(4.2, 2.44, 0.0, 0.0))
+    robot = load_robot(cfg.robot_config())
+    hand = np.eye(4)
+    hand[:3, 0] = (0.0, 1.0, 0.0)   # approach along +y, horizontal: from the south edge (y = 2.25)
+    hand[:3, 1] = (-1.0, 0.0, 0.0)
+    hand[:3, 3] = (4.2, 2.44, 0.03)
+    etas, f4, field_, ring = _bases(robot, cfg, object_pose(*cfg.object_pose), hand[None])
+    sh = np.array([robot.shoulder(e)[:2] for e in etas])
+    behind = (np.abs(sh[:, 0] - 4.2) < 1e-6) & (sh[:, 1] < 2.25)   # on the line behind the approach
+    gap = 2.25 - sh[behind, 1]
+    assert gap.min() >= 0.10 - 1e-9
+    assert gap.min() < 0.115   # flush with the desk, within one 1 cm step
+    assert np.isfinite(f4).all() and len(ring) == len(etas)

@@ -37,7 +37,7 @@ from voxgrasp.core.errors import VoxgraspError
 from voxgrasp.robot.footprint import Footprint, blocked_cells, check_map_scale, footprint_clear, refine_map
 
 __all__ = ["OccupancyMap", "read_map", "empty_map", "CostField", "cost_field", "BaseConfig",
-           "base_candidates", "write_map"]
+           "base_candidates", "flush_candidates", "write_map"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -470,6 +470,50 @@ def base_candidates(obj_xy: np.ndarray, config: BaseConfig, *, shoulder_offset: 
                 add(np.array([cx, cy]) - r * u, math.atan2(u[1], u[0]), i)
     etas = np.array(out)
     return (etas, np.array(ring, dtype=np.int64)) if groups else etas
+
+
+def flush_candidates(obj_xy: np.ndarray, config: BaseConfig, field: "CostField", *,
+                     shoulder_offset: np.ndarray = np.zeros(2), reach: float = 0.4,
+                     approaches: np.ndarray | None = None, step: float = 0.01):
+    """Base poses η (N, 3) with the shoulder as near the object (or a grasp) as the footprint allows.
+
+    Along each direction of :func:`base_candidates` (the ``n_angles`` around the object, and straight behind
+    each grasp's horizontal approach) and at each of its yaws, the shoulder moves out from ``min_radius`` in
+    steps of ``step`` up to ``reach``; where the first poses are blocked (the footprint meets an obstacle, such
+    as the desk the object stands on) the first clear and reachable one (``field.f4`` finite) is kept.  The
+    fixed rings of :func:`base_candidates` land on such a pose only by chance, and for an arm whose reach over
+    the obstacle is short it may be the only pose from which the grasp can be taken.
+
+    Returns
+    -------
+    ndarray (N, 3), ndarray of int (N,)
+        The poses and their direction's index (the yaws of one direction share it).
+    """
+    obj_xy = np.asarray(obj_xy, dtype=np.float64)
+    off = np.asarray(shoulder_offset, dtype=np.float64)
+    dirs = [(obj_xy, np.array([math.cos(t), math.sin(t)]))
+            for t in 2 * math.pi * np.arange(config.n_angles) / config.n_angles]
+    for cx, cy, ax, ay in (np.zeros((0, 4)) if approaches is None else np.asarray(approaches, float).reshape(-1, 4)):
+        h = math.hypot(ax, ay)
+        if h >= math.sin(math.radians(10.0)):  # as in base_candidates: near vertical approaches use the rings
+            dirs.append((np.array([cx, cy]), -np.array([ax, ay]) / h))
+    radii = np.arange(config.min_radius, reach + 1e-9, step)
+    if not dirs or not len(radii):
+        return np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
+    c = np.array([d[0] for d in dirs])[:, None, None, :]
+    u = np.array([d[1] for d in dirs])
+    yaw = (np.arctan2(-u[:, 1], -u[:, 0])[:, None] + np.asarray(config.yaw_offsets)[None, :] + math.pi) \
+        % (2 * math.pi) - math.pi                                                    # (P, Y)
+    shoulder = c + radii[None, None, :, None] * u[:, None, None, :]                  # (P, 1, K, 2)
+    cs, sn = np.cos(yaw)[..., None], np.sin(yaw)[..., None]
+    base = shoulder - np.stack([cs * off[0] - sn * off[1], sn * off[0] + cs * off[1]], axis=-1)  # (P, Y, K, 2)
+    P, Y, K = base.shape[:3]
+    poses = np.concatenate([base, np.broadcast_to(yaw[:, :, None, None], (P, Y, K, 1))], axis=-1)
+    clear = np.isfinite(field.f4(poses.reshape(-1, 3))).reshape(P, Y, K)
+    first = clear.argmax(axis=2)
+    keep = clear.any(axis=2) & (first > 0)
+    p_idx, y_idx = np.nonzero(keep)
+    return poses[p_idx, y_idx, first[p_idx, y_idx]], p_idx.astype(np.int64)
 
 
 def example_room() -> OccupancyMap:
