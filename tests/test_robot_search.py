@@ -1,5 +1,6 @@
 """The full search of eq. 1 with the robot: F3/F4 in the plan, Fig. 6 behaviour, the room map, bad input."""
 
+import dataclasses
 import json
 import math
 
@@ -170,8 +171,10 @@ def test_base_poses_include_the_shoulder_pressed_against_the_desk():
     from voxgrasp.robot.base_motion import example_room_path
     from voxgrasp.robot.search import _bases
 
+    from voxgrasp.robot.base_motion import BaseConfig
+
     cfg = RobotSearchConfig(name="katana-mobile", map=example_room_path(), start=(1.0, 4.0, 0.0),
-                            object_pose=(4.2, 2.44, 0.0, 0.0))
+                            object_pose=(4.2, 2.44, 0.0, 0.0), base=BaseConfig(flush=True))
     robot = load_robot(cfg.robot_config())
     hand = np.eye(4)
     hand[:3, 0] = (0.0, 1.0, 0.0)   # approach along +y, horizontal: from the south edge (y = 2.25)
@@ -184,3 +187,8 @@ def test_base_poses_include_the_shoulder_pressed_against_the_desk():
     assert gap.min() >= 0.10 - 1e-9
     assert gap.min() < 0.115   # flush with the desk, within one 1 cm step
     assert np.isfinite(f4).all() and len(ring) == len(etas)
+    # without BaseConfig.flush (the default), only the fixed rings: none nearer than 0.15 m
+    etas0, *_ = _bases(robot, dataclasses.replace(cfg, base=BaseConfig()), object_pose(*cfg.object_pose), hand[None])
+    sh0 = np.array([robot.shoulder(e)[:2] for e in etas0])
+    behind0 = (np.abs(sh0[:, 0] - 4.2) < 1e-6) & (sh0[:, 1] < 2.25)
+    assert (2.25 - sh0[behind0, 1]).min() > 0.15

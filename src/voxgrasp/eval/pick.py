@@ -318,15 +318,23 @@ def run_pick(cfg: PickConfig = PickConfig(), *, sim_config=None, progress=None) 
     scoring = ReachedScoring.from_plan(result.model, pc, float(result.candidates.support_z))
     t1 = time.perf_counter()
     say("searching base poses and arm configurations")
-    placements, stats, robot = [], None, None
+    placements, stats, robot = [], {"dropped_at_reached_pose": {}}, None
     grasps = list(result.grasps)
-    for s0 in range(0, len(grasps), rc.prune):
-        rs = search_robot(grasps[s0 : s0 + rc.prune], rc, pc.objective.weights(), top=cfg.candidates, robot=robot,
-                          scoring=scoring, environment=env, capsules=cfg.capsules)
-        robot = rs.robot
-        stats = rs.stats if stats is None else stats
-        placements += [(F, pl, grasps[s0 + i]) for i, F, pl in zip(rs.order, rs.F, rs.placements)]
-        if len(placements) >= cfg.candidates:
+    # the fixed rings of base poses first; when no grasp is reachable from them, also the poses with the
+    # shoulder flush against the desk (BaseConfig.flush: 6-9 times the IK solves, so only then)
+    for search_cfg in (rc, dataclasses.replace(rc, base=dataclasses.replace(rc.base, flush=True))):
+        for s0 in range(0, len(grasps), rc.prune):
+            rs = search_robot(grasps[s0 : s0 + rc.prune], search_cfg, pc.objective.weights(), top=cfg.candidates,
+                              robot=robot, scoring=scoring, environment=env, capsules=cfg.capsules)
+            robot = rs.robot
+            dropped = stats["dropped_at_reached_pose"]
+            for why, n in rs.stats.get("dropped_at_reached_pose", {}).items():
+                dropped[why] = dropped.get(why, 0) + n
+            stats = {**rs.stats, "dropped_at_reached_pose": dropped, "flush_bases": search_cfg.base.flush}
+            placements += [(F, pl, grasps[s0 + i]) for i, F, pl in zip(rs.order, rs.F, rs.placements)]
+            if len(placements) >= cfg.candidates:
+                break
+        if placements or rc.base.flush:
             break
     placements.sort(key=lambda x: x[0])
     timings["robot_search"] = time.perf_counter() - t1

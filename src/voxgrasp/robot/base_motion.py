@@ -380,6 +380,10 @@ class BaseConfig:
         A rectangle footprint's size along the base's x and y axes, m.
     min_radius, radius_step : float
         The automatic radii, m.
+    flush : bool
+        Also the poses with the shoulder as near as the footprint allows along each direction
+        (:func:`flush_candidates`), each its own ring: 6–9 times the IK solves; the pick turns it on when no
+        grasp is reachable without.
     """
 
     radii: tuple = ()
@@ -392,6 +396,7 @@ class BaseConfig:
     base_width: float = 0.4
     min_radius: float = 0.15
     radius_step: float = 0.1
+    flush: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "radii", tuple(float(r) for r in self.radii))

@@ -6,8 +6,8 @@ paired with every candidate base pose η over x, y and yaw
 (:func:`voxgrasp.robot.base_motion.base_candidates`: the shoulder on rings around the
 object out to the arm's reach, and straight behind each grasp's horizontal
 approach so that the approach lies in the arm's vertical plane; at each
-shoulder position the base turned by ``yaw_offsets``; along each of those directions the shoulder as near as
-the footprint allows, each its own ring (``flush_candidates``); only poses whose exact footprint keeps off
+shoulder position the base turned by ``yaw_offsets``; with ``BaseConfig.flush`` along each of those directions
+the shoulder as near as the footprint allows, each its own ring (``flush_candidates``); only poses whose exact footprint keeps off
 the map's obstacles; a fixed arm has the one pose it stands at).  A pair is dropped without IK when the grasp centre is beyond the
 arm's reach from the shoulder.  The rest are visited in order of the lower
 bound ``L = F_grasp + w4 F4`` (F3 ≥ 0; F_grasp is the grasp's own F: w1 F1 + w2 F2 in eq. 1, or the
@@ -323,10 +323,9 @@ def _bases(robot: Robot, cfg: RobotSearchConfig, obj2world: np.ndarray, hand2wor
         hi = start[:2] + np.ceil((pts.max(axis=0) - start[:2] + pad) / res) * res
         grid = empty_map(lo[0], hi[0], lo[1], hi[1], res)
         field_ = cost_field(grid, start, footprint=fp, yaw_weight=cfg.base.yaw_weight)
-    # and the shoulder as near as the footprint allows along each direction, each its own ring
-    flush, fring = flush_candidates(obj_xy, cfg.base, field_, shoulder_offset=sh, reach=robot.reach,
-                                    approaches=approaches)
-    etas, ring = np.vstack([etas, flush]), np.concatenate([ring, ring.max() + 1 + fring])
+    if cfg.base.flush:  # and the shoulder as near as the footprint allows along each direction, each its own ring
+        flush, fring = flush_candidates(obj_xy, cfg.base, field_, shoulder_offset=sh, reach=robot.reach, approaches=approaches)
+        etas, ring = np.vstack([etas, flush]), np.concatenate([ring, ring.max() + 1 + fring])
     f4 = field_.f4(etas)
     keep = np.isfinite(f4)
     if not keep.any():
