@@ -57,7 +57,7 @@ $(GL): | $(STAMP)
 	else echo "no offscreen GL driver and no apt-get as root: the camera tests will be skipped"; fi
 	@touch $@
 
-demo: $(STAMP)
+demo: $(STAMP) $(GL)
 	$(BIN)/voxgrasp demo --out $(OUT)
 
 # the Katana on its mobile base picks the box in the shipped room, carries and places it (MuJoCo; EGL rendering)

@@ -110,6 +110,17 @@ def test_demo_plans_the_box_and_writes_pictures_and_json(tmp_path, capsys):
     assert data["model"]["points_in"] == 8400 and len(data["grasps"]) == 10
     for png in ("grasps.png", "voxel_model.png"):
         assert (tmp_path / "d" / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the pick of the same box in MuJoCo: its report, and its strip exactly when the report names one
+    pick = json.loads((tmp_path / "d" / "pick.json").read_text())
+    assert pick["object"] == "box" and [s["name"] for s in pick["stages"]][:1] == ["drive"]
+    assert ("pick in MuJoCo: success" in text) == pick["success"]
+    strip = tmp_path / "d" / "pick-strip.png"
+    assert (pick["picture_strip"] is None and not strip.exists()) or strip.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_demo_without_the_pick(tmp_path, capsys):
+    code, _, _ = run(["demo", "--no-pick", "--out", str(tmp_path / "d")], capsys)
+    assert code == 0 and (tmp_path / "d" / "grasps.json").exists() and not (tmp_path / "d" / "pick.json").exists()
 
 
 def test_plan_a_file_writes_json_and_png(tmp_path, box_ply, capsys):

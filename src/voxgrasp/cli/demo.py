@@ -1,4 +1,5 @@
-"""``voxgrasp demo``: the paper's box with shape error, the Katana on its mobile base in the example room."""
+"""``voxgrasp demo``: the paper's box with shape error, the Katana on its mobile base in the example room: the plan
+with its pictures and JSON, then the pick executed in MuJoCo (its report and picture strip)."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ __all__ = ["add_parser", "cmd_demo"]
 
 
 def cmd_demo(args) -> int:
-    """The ``demo`` command: its six files go into --out together or not at all."""
+    """The ``demo`` command: its files go into --out together or not at all."""
     from voxgrasp.core.config import load_config
     from voxgrasp.core.planner import plan
     from voxgrasp.core.voxel_model import save_voxel_model
@@ -50,6 +51,9 @@ def cmd_demo(args) -> int:
                         "start": list(EXAMPLE_ROOM_START), "object_pose": list(EXAMPLE_ROOM_OBJECT)}
         tmp["grasps.json"].write_text(json_text(data) + "\n")
         save_voxel_model(tmp["voxel_model.npz"], result.model)
+        pick = None if args.no_pick else _pick(args, outs)
+        if pick is not None:
+            names += ["pick.json"] + (["pick-strip.png"] if pick["picture_strip"] else [])
         outs.commit()
     files = [outs.path("--out") / n for n in names]
     t = result.timings
@@ -58,18 +62,50 @@ def cmd_demo(args) -> int:
         f"{result.model.n_solid} solid voxels ({result.model.voxel_size * 1000:g} mm)",
         f"candidates: {result.n_candidates:,} evaluated, {result.n_feasible:,} feasible; planning {t['total'] * 1000:.1f} ms; figures {t_fig:.2f} s",
         grasp_table(result, 10),
-    ] + robot_lines(result) + [
+    ] + robot_lines(result) + _pick_lines(pick) + [
         f"wrote {', '.join(str(f) for f in files)}",
     ])
     emit(args, human, data)
     return 0
 
 
+def _pick(args, outs) -> dict | None:
+    """The pick and carry of the box in MuJoCo (``voxgrasp pick --object box``): its report, the strip written when
+    an offscreen GL context could render; None when MuJoCo is not installed."""
+    import os
+
+    os.environ.setdefault("MUJOCO_GL", "egl")  # (read when mujoco is first imported)
+    try:
+        import mujoco  # noqa: F401
+    except ModuleNotFoundError:
+        return None
+    from voxgrasp.eval.pick import PickConfig, run_pick, write_strip
+    from voxgrasp.sim.pick import PickSimConfig
+
+    res = run_pick(PickConfig(object="box", seed=args.seed), sim_config=PickSimConfig(render=True))
+    rep = res.report
+    rep["picture_strip"] = None
+    if res.run is not None and any(f is not None for _, f in res.run.frames):
+        write_strip(res.run, outs.temp("--out", "pick-strip.png"))
+        rep["picture_strip"] = "pick-strip.png"
+    outs.temp("--out", "pick.json").write_text(json_text(rep) + "\n")
+    return rep
+
+
+def _pick_lines(rep: dict | None) -> list:
+    if rep is None:
+        return ["pick: skipped (MuJoCo is not installed: pip install 'voxgrasp[sim]')"]
+    stages = ", ".join(f"{s['name']} {'ok' if s['success'] else 'FAILED: ' + s['reason']}" for s in rep["stages"])
+    return [f"pick in MuJoCo: {'success' if rep['success'] else 'failed'} in {rep['timings_s']['total']:.1f} s ({stages})"
+            + ("" if rep["picture_strip"] else "; no picture strip (no offscreen GL: make gl)")]
+
+
 def add_parser(sub) -> argparse.ArgumentParser:
     """Add ``demo`` to the CLI's subparsers."""
-    s = sub.add_parser("demo", help="the main job: the paper's box with shape error, the Katana on its base in the example room; pictures and JSON")
+    s = sub.add_parser("demo", help="the main job: the paper's box with shape error, the Katana on its base in the example room; pictures and JSON, then the pick in MuJoCo")
     s.add_argument("--out", default="demo-out", help="output folder")
     s.add_argument("--seed", type=seed, default=0)
+    s.add_argument("--no-pick", action="store_true", help="plan only: no pick and carry in MuJoCo")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_demo)
     return s
