@@ -172,6 +172,29 @@ def test_the_object_mass_replaces_the_sweep(low_box):
         StrictJudge(low_box, mass=-1.0)
 
 
+def test_a_swept_mass_is_no_more_than_the_object_could_weigh(low_box):
+    # a 20 mm cube (8 cm³) made of steel (7850 kg/m³) weighs 62.8 g: the 0.1, 0.3 and 0.6 kg of the sweep
+    # would be 12.5, 37.5 and 75 g/cm³, objects that cannot exist, so each is judged at 62.8 g, once
+    cube = box((0.020, 0.020, 0.020))
+    steel = 7850.0 * 0.020**3
+    j = StrictJudge(cube, config=StrictConfig(frictions=(0.5,)))
+    assert j.mass_bound == pytest.approx(steel, rel=1e-9) and j.masses == (pytest.approx(steel, rel=1e-9),)
+    r = j.trial(side_grasp(0.0, 0.017), 0.020)
+    assert list(r.held) == [(0.5, j.masses[0])] and r.success, r.reasons
+    assert j.model.body_mass[j._obj_body] == pytest.approx(steel, rel=1e-9)
+    # a 40 mm cube (64 cm³, 502.4 g of steel): only the 0.6 kg condition is bounded
+    big = StrictJudge(box((0.040, 0.040, 0.040)))
+    assert big.masses == (0.1, 0.3, pytest.approx(7850.0 * 0.040**3, rel=1e-9))
+    # the 90 cm³ box of the other tests (706.5 g of steel) keeps the whole sweep
+    assert StrictJudge(low_box).masses == (0.1, 0.3, 0.6)
+    # a published (measured) mass is never bounded; no bound when asked for none
+    given = StrictJudge(cube, mass=0.2)
+    assert given.masses == (0.2,) and given.mass_bound is None
+    assert StrictJudge(cube, config=StrictConfig(max_density=None)).masses == (0.1, 0.3, 0.6)
+    with pytest.raises(VoxgraspError, match="density"):
+        StrictConfig(max_density=0.0)
+
+
 def test_too_wide_and_bad_inputs(low_box):
     j = StrictJudge(low_box, config=StrictConfig(**ONE))
     assert j.trial(side_grasp(-0.005, 0.025), 0.09).reason == "too_wide"

@@ -171,6 +171,7 @@ RANGES: dict[str, Range] = {
     "Gripper.close_speed": _r(0, 10.0, "m/s", **_POS),
     "StrictConfig.frictions": _r(0, 10.0, **_POS),
     "StrictConfig.masses": _r(0, 100.0, "kg", **_POS),
+    "StrictConfig.max_density": _r(0, 100_000.0, "kg/m³", **_POS),
     "StrictConfig.step": _r(1e-5, 0.001, "m"),
     "StrictConfig.penetration": _r(0, 0.01, "m"),
     "StrictConfig.settle_time": _r(0, 60.0, "s"),

@@ -253,7 +253,7 @@ def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(),
         st = config.strict
         summary["strict_judge"] = {"squeeze_force_n": st.gripper.squeeze_force, "close_speed_m_s": st.gripper.close_speed,
                                    "gripper_source": st.gripper.source, "frictions": list(st.frictions),
-                                   "masses_kg": list(st.masses), "published_masses": "data/ycb_masses.csv",
+                                   "masses_kg": list(st.masses), "max_density_kg_m3": st.max_density, "published_masses": "data/ycb_masses.csv",
                                    "step_m": st.step, "penetration_m": st.penetration}
     untakeable = [o.name for o in objects if not getattr(o, "takeable", True)]
     summary["untakeable"] = untakeable  # no jaw can take them as they rest: kept, and counted as misses

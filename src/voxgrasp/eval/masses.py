@@ -8,7 +8,8 @@ kept where the copies agree.  One copy gives 0.059 kg for the foam brick; three 
 
 Objects without a row have no single published mass: sets and multi-piece objects (cups, marbles, Lego Duplo,
 toy-airplane parts, colored wood blocks, the chain, the nine-hole peg test) and the skillet lid (the list gives
-the skillet with its lid).  For those the judge sweeps its masses.
+the skillet with its lid).  For those the judge sweeps its masses, each at most what the object's volume could
+weigh in steel (:attr:`voxgrasp.sim.strict.StrictConfig.max_density`).
 """
 
 from __future__ import annotations

@@ -48,6 +48,12 @@ class ConvexParts:
     def __len__(self) -> int:
         return len(self.vertices)
 
+    def volume(self) -> float:
+        """Sum of the parts' volumes, m³ (overlaps counted twice: at least the volume of their union)."""
+        import trimesh
+
+        return float(sum(max(trimesh.Trimesh(v, f, process=False).volume, 0.0) for v, f in zip(self.vertices, self.faces)))
+
     def inertia(self, mass: float) -> tuple[np.ndarray, np.ndarray]:
         """Centre of mass (3,) and full inertia (xx yy zz xy xz yz) of the union, uniform density."""
         import trimesh

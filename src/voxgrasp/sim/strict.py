@@ -26,8 +26,12 @@ strict trial (defaults in :class:`StrictConfig`) asks what a real jaw gripper wo
    as today's one turn: 2.4 m/s²), then a vertical oscillation of the same amplitude and frequency
    for ``vertical_time``.
 4. **Sweep.**  Steps 2–3 are repeated for every friction coefficient in ``frictions`` and every
-   mass in ``masses`` (or the object's own published mass, :class:`StrictJudge` ``mass=``).  A grasp
-   succeeds only if it holds in every condition; :attr:`StrictResult.held` keeps each verdict.
+   mass in ``masses`` (or the object's own published mass, :class:`StrictJudge` ``mass=``).  A swept
+   mass is no more than the object could weigh: its collision volume (the sum of its convex parts'
+   volumes, which cover the mesh) times ``max_density`` (7850 kg/m³, steel); a heavier one is replaced
+   by that bound.  Without it a 19 cm³ toy-airplane part was judged at 0.6 kg, 31 g/cm³, denser than any
+   metal, and its grasps failed only there.  A grasp succeeds only if it holds in every condition;
+   :attr:`StrictResult.held` keeps each verdict.
 
 The squeeze comes from the gripper (:data:`GRIPPERS`; see :class:`Gripper` for where its numbers
 come from).  The MJCF model is the project judge's (:func:`voxgrasp.sim.judge.build_model_xml`), so
@@ -118,6 +122,12 @@ class StrictConfig:
         Sliding friction coefficients swept (default 0.5, 0.75, 1.0).
     masses : tuple of float
         Object masses swept, kg (default 0.1, 0.3, 0.6), unless the judge is given the object's mass.
+    max_density : float or None
+        Densest material a swept object may be made of, kg/m³ (default 7850, steel: the densest YCB object
+        with a published mass, the adjustable wrench, is 5970 kg/m³ by its convex parts' volume).  Each swept
+        mass is at most this times the object's collision volume (the sum of its convex parts' volumes, at
+        least the mesh's), so no condition is an object that cannot exist.  ``None``: no bound.  A published
+        mass (:class:`StrictJudge` ``mass=``) is measured and never bounded.
     step : float
         Largest step of the swept collision check, m (default 0.001).
     penetration : float
@@ -138,6 +148,7 @@ class StrictConfig:
     gripper: Gripper = field(default_factory=lambda: GRIPPERS["paper"])
     frictions: tuple = (0.5, 0.75, 1.0)
     masses: tuple = (0.1, 0.3, 0.6)
+    max_density: float | None = 7850.0
     step: float = 0.001
     penetration: float = 0.0002
     settle_time: float = 0.1
@@ -166,6 +177,8 @@ class StrictConfig:
             raise VoxgraspError("the strict judge needs at least one positive friction coefficient")
         if not self.masses or not all(m > 0 for m in self.masses):
             raise VoxgraspError("the strict judge needs at least one positive mass, in kg")
+        if self.max_density is not None and not self.max_density > 0:
+            raise VoxgraspError(f"the densest material must be a positive density in kg/m³ (or None), got {self.max_density!r}")
         if not (0 < self.step <= 0.005):
             raise VoxgraspError(f"the swept check's step must be in (0, 5 mm], got {self.step!r} m")
         if not (self.penetration >= 0 and self.timestep > 0 and self.lift_height > 0):
@@ -221,6 +234,14 @@ class StrictJudge:
     mass : float, optional
         The object's own mass, kg (e.g. from :func:`voxgrasp.eval.masses.ycb_mass`): replaces the sweep
         of ``config.masses``.
+
+    Attributes
+    ----------
+    masses : tuple of float
+        The masses judged, kg: ``(mass,)``, or ``config.masses`` each bounded by :attr:`mass_bound` (repeats dropped).
+    mass_bound : float or None
+        The heaviest the object could be, kg (``config.max_density`` times its convex parts' volume; ``None``
+        when unbounded or the mass is given).
     """
 
     def __init__(self, parts: ConvexParts, hand: HandConfig = HandConfig(), config: StrictConfig = StrictConfig(),
@@ -231,7 +252,12 @@ class StrictJudge:
             raise VoxgraspError(f"an object's mass must be positive, in kg, got {mass!r}")
         self._mj = mujoco
         self.parts, self.hand, self.config = parts, hand, config
-        self.masses = (float(mass),) if mass is not None else tuple(float(m) for m in config.masses)
+        self.mass_bound = None if mass is not None or config.max_density is None else config.max_density * parts.volume()
+        if mass is not None:
+            self.masses = (float(mass),)
+        else:  # each swept mass at most what the object could weigh; repeats (several above the bound) once
+            bounded = [float(m) if self.mass_bound is None else min(float(m), self.mass_bound) for m in config.masses]
+            self.masses = tuple(dict.fromkeys(bounded))
         self._base = TrialConfig(mass=self.masses[0], friction=config.frictions[0], squeeze_force=config.gripper.squeeze_force,
                                  torsional_friction=config.torsional_friction, timestep=config.timestep)
         self.model = mujoco.MjModel.from_xml_string(build_model_xml(parts, hand, self._base))
