@@ -150,15 +150,22 @@ if __name__ == "__main__":
     import argparse
     import tempfile
 
-    ap = argparse.ArgumentParser(prog="python -m benchmarks.bench_startup", description="fresh-process start-up of several source trees")
-    ap.add_argument("sources", nargs="+", help="src folders to put on PYTHONPATH in turn")
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.bench_startup",
+                                 description="fresh-process start-up: this install's table (no sources), or several source trees")
+    ap.add_argument("sources", nargs="*", help="src folders to put on PYTHONPATH in turn (none: make bench's start-up table alone)")
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--out")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory() as d:
-        text = (f"Median of {a.repeat} fresh processes per tree after one warm-up each (numba caches warm), one run: "
-                f"`python -m benchmarks.bench_startup {' '.join(a.sources)} --repeat {a.repeat}`.\n\n"
-                + compare_trees(a.sources, a.repeat, tmp=d))
+        if a.sources:
+            text = (f"Median of {a.repeat} fresh processes per tree after one warm-up each (numba caches warm), one run: "
+                    f"`python -m benchmarks.bench_startup {' '.join(a.sources)} --repeat {a.repeat}`.\n\n"
+                    + compare_trees(a.sources, a.repeat, tmp=d))
+        else:
+            text = (f"# Start-up of a fresh process (issue 26)\n\n`python -m benchmarks.bench_startup --repeat {a.repeat} "
+                    f"--out docs/startup.md` ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load average "
+                    f"{os.getloadavg()[0]:.1f}): the same table as `make bench`'s, alone; compare rows of one run.\n\n"
+                    + bench_startup(a.repeat, tmp=d))
     if a.out:
         Path(a.out).write_text(text)
     print(text)
