@@ -103,9 +103,16 @@ def test_objects_and_object_export(tmp_path, capsys):
     assert code == 2 and "unknown object" in err and not (tmp_path / "t.ply").exists()
 
 
-def test_demo_plans_the_box_and_writes_pictures_and_json(tmp_path, capsys):
-    code, text, _ = run(["demo", "--out", str(tmp_path / "d")], capsys)
-    assert code == 0 and "rank" in text
+def test_demo_plans_the_box_and_writes_pictures_and_json(tmp_path):
+    import subprocess
+    import sys
+
+    # a fresh process, as `make demo` runs it: its offscreen GL context is the process's first (MuJoCo cannot
+    # always make another after other tests' renderers in the same process)
+    out = subprocess.run([sys.executable, "-c", "import sys; from voxgrasp.cli import main; sys.exit(main(sys.argv[1:]))",
+                          "demo", "--out", str(tmp_path / "d")], capture_output=True, text=True, timeout=600)
+    code, text = out.returncode, out.stdout
+    assert code == 0 and "rank" in text, out.stderr[-2000:]
     data = json.loads((tmp_path / "d" / "grasps.json").read_text())
     assert data["model"]["points_in"] == 8400 and len(data["grasps"]) == 10
     for png in ("grasps.png", "voxel_model.png"):

@@ -298,3 +298,29 @@ def test_an_unknown_carry_pose_is_refused():
 
     with pytest.raises(VoxgraspError, match="carry_poses"):
         TrajectoryConfig(carry_poses=("tucked",))
+
+
+def test_a_held_object_meets_the_desk_walls_and_floor_only_beyond_half_a_voxel():
+    from voxgrasp.robot.collision import held_contacts
+
+    occ = np.zeros((20, 20), dtype=bool)
+    occ[:, 15:] = True  # a wall from x = 0.5 m (cells of 0.05 m from x = -0.25)
+    grid = OccupancyMap(occ, 0.05, np.array([-0.25, -0.5]))
+    env = Environment(desks=[(np.array([0.0, -0.2, -0.75]), np.array([0.4, 0.2, 0.0]))], walls=grid,
+                      floor_z=-0.75, wall_height=1.5, voxel_size=0.005)
+    on_desk = np.array([[0.2, 0.0, 0.0025]])        # the lowest centres of an object resting on the desk
+    assert held_contacts(on_desk, env) == []
+    assert held_contacts(on_desk - [0, 0, 0.0049], env) == []          # less than half a voxel further in
+    assert held_contacts(on_desk - [0, 0, 0.0051], env) == ["desk"]    # more than half a voxel inside the top
+    beside = np.array([[-0.1, 0.0, -0.5]])          # off the desk, above the floor
+    assert held_contacts(beside, env) == []
+    assert held_contacts(beside - [0, 0, 0.26], env) == ["floor"]
+    assert held_contacts(np.array([[0.55, 0.0, 0.3]]), env) == ["wall"]   # over an occupied cell, below its top
+    assert held_contacts(np.array([[0.55, 0.0, 0.8]]), env) == []         # above the walls' top (0.75)
+    assert held_contacts(np.array([[5.0, 0.0, 0.3]]), env) == ["wall"]    # off the map: unknown space
+    assert held_contacts(np.zeros((0, 3)), env) == []
+    # a centre the noisy model already puts inside the desk where it was grasped is left out; the others count
+    deep = np.vstack([on_desk - [0, 0, 0.008], on_desk])
+    assert held_contacts(deep, env) == ["desk"]
+    assert held_contacts(deep, env, ignore=np.array([True, False])) == []
+    assert held_contacts(deep - [0, 0, 0.006], env, ignore=np.array([True, False])) == ["desk"]

@@ -40,7 +40,8 @@ from voxgrasp.core.errors import VoxgraspError
 from voxgrasp.core.planner import PlanConfig, plan
 from voxgrasp.robot.base_motion import (EXAMPLE_ROOM_OBJECT, EXAMPLE_ROOM_START, BaseConfig, cost_field,
                                         example_room_path, read_map)
-from voxgrasp.robot.collision import CapsuleConfig, arm_contacts, desk_under, environment, hand_contacts
+from voxgrasp.robot.collision import (CapsuleConfig, arm_contacts, desk_under, environment, hand_contacts, held_contacts,
+                                      held_hits)
 from voxgrasp.robot.reached import ReachedScoring
 from voxgrasp.robot.search import RobotSearchConfig, object_pose, search_robot
 from voxgrasp.robot.trajectory import TrajectoryConfig, pick_trajectory, time_path
@@ -154,15 +155,19 @@ def _reverse(t: np.ndarray, q: np.ndarray):
 
 
 def _traj_contacts(robot, qs: np.ndarray, env, caps, carried: np.ndarray | None, q_grasp, every: int) -> list:
-    """Arm contacts over samples; with ``carried`` the object's points move with the hand from q_grasp."""
+    """Arm contacts over samples; with ``carried`` the object's points move with the hand from q_grasp, checked
+    against the arm and, as ``("object", desk/wall/floor)``, against the desk, the walls and the floor."""
     hits = set()
     H0inv = np.linalg.inv(robot.hand_pose(q_grasp)) if carried is not None else None
+    # (voxel centres that the noisy model already puts inside the desk where it was grasped do not count)
+    at_grasp = None if carried is None else np.any(list(held_hits(carried, env).values()), axis=0)
     for k in sorted(set(range(0, len(qs), max(1, every))) | {len(qs) - 1}):
         q = qs[k]
         e = env
         if carried is not None:
             M = robot.hand_pose(q) @ H0inv
             e = dataclasses.replace(env, object_points=carried @ M[:3, :3].T + M[:3, 3])
+            hits.update(("object", o) for o in held_contacts(e.object_points, env, ignore=at_grasp))
         hits.update(arm_contacts(robot, q, e, caps))
     return sorted(hits)
 

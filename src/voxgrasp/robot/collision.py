@@ -47,7 +47,7 @@ import numpy as np
 from voxgrasp.core.errors import VoxgraspError
 
 __all__ = ["CapsuleConfig", "Capsule", "Environment", "link_capsules", "arm_contacts", "segment_distance",
-           "segment_box_distance", "desk_under", "environment", "hand_contacts"]
+           "segment_box_distance", "desk_under", "environment", "hand_contacts", "held_contacts", "held_hits"]
 
 
 @dataclass(frozen=True)
@@ -223,6 +223,39 @@ def _wall_hit(wall_distance, cap: Capsule, floor_z: float, top: float) -> bool:
     if not inside.all():
         return True  # off the map: unknown space
     return bool((dist[rc[:, 0], rc[:, 1]] < cap.radius + 0.5 * step).any())
+
+
+def held_contacts(points: np.ndarray, env: Environment, *, ignore: np.ndarray | None = None) -> list:
+    """What a held object's solid voxel centres (K, 3; world, m) run into: ``"desk"``, ``"wall"``, ``"floor"``.
+
+    A centre counts when it is more than half a voxel inside a desk box, below the floor, or over an occupied
+    wall cell (or off the map) below the walls' top: the centres lie up to half a voxel inside the object's
+    surface, so an object resting on the desk (its lowest centres half a voxel above the top) does not count.
+    ``ignore`` (K,) leaves centres out: those a noisy model already puts inside the desk where it was grasped
+    (:func:`held_hits` there), so that only what the motion adds counts.
+    """
+    hit = held_hits(points, env)
+    keep = slice(None) if ignore is None else ~np.asarray(ignore, dtype=bool)
+    return [name for name in ("desk", "floor", "wall") if hit[name][keep].any()]
+
+
+def held_hits(points: np.ndarray, env: Environment) -> dict:
+    """Per centre (K,) bool masks of :func:`held_contacts`: ``{"desk": ..., "floor": ..., "wall": ...}``."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    h = 0.5 * env.voxel_size
+    desk = np.zeros(len(pts), dtype=bool)
+    for lo, hi in env.desks:
+        lo, hi = np.asarray(lo, dtype=np.float64) + h, np.asarray(hi, dtype=np.float64) - h
+        desk |= ((pts > lo) & (pts < hi)).all(axis=1)
+    wall = np.zeros(len(pts), dtype=bool)
+    if env.walls is not None and len(pts):
+        low = pts[:, 2] < env.floor_z + env.wall_height
+        rc = env.walls.cell(pts[low, :2])
+        inside = env.walls.inside(rc)
+        occupied = np.ones(len(rc), dtype=bool)
+        occupied[inside] = env.walls.occupied[rc[inside, 0], rc[inside, 1]]
+        wall[low] = occupied
+    return {"desk": desk, "floor": pts[:, 2] < env.floor_z - h, "wall": wall}
 
 
 def arm_contacts(robot, q: np.ndarray, env: Environment, config: CapsuleConfig = CapsuleConfig(), *,
