@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from voxgrasp.core.errors import VoxgraspError
@@ -77,6 +77,7 @@ def test_rectangle_in_a_corridor_fits_lengthwise_only():
 
 @settings(max_examples=20, deadline=None)
 @given(st.floats(0.05, 0.4), st.integers(0, 10_000))
+@example(0.05000000000000001, 0)
 def test_blocked_cells_are_exactly_those_with_a_point_near_an_obstacle(radius, seed):
     rng = np.random.default_rng(seed)
     occ = rng.random((24, 24)) < 0.03
@@ -93,8 +94,10 @@ def test_blocked_cells_are_exactly_those_with_a_point_near_an_obstacle(radius, s
     res = grid.resolution
     occ_rc = np.argwhere(occ)
     for r, c in np.argwhere(blocked)[:: max(1, int(blocked.sum()) // 30)]:
-        lo = grid.origin + np.array([c, r]) * res
-        edge = min(lo[0], lo[1], 24 * res - lo[0] - res, 24 * res - lo[1] - res)
+        # the gap to the map's outside in whole cells, times res: the same float as blocked_cells' own (a
+        # position difference rounds otherwise: at radius = one cell + 1e-17, Hypothesis found a cell one cell
+        # from the border that the border blocks but 24 res - 22 res - res > radius said it did not reach)
+        edge = min(c, r, 23 - c, 23 - r) * res
         if edge < radius:
             continue  # near the map's border: the outside counts as occupied
         gaps = np.maximum(np.abs(occ_rc[:, ::-1] - [c, r]) - 1, 0) * res
