@@ -144,6 +144,8 @@ def test_check_refuses_out_of_range_and_nonfinite_values():
 def test_negative_seed_and_steps(box, capsys):
     refused(["plan", "--object", "box", "--seed", "-1"], capsys, "--seed")
     refused(["plan", str(box), "--voxel", "0.01", "--step", "0.001"], capsys, "rotation_step_deg")
+    # so small that 360 / step overflows (Hypothesis found it: an OverflowError, exit 1, before)
+    refused(["plan", str(box), "--voxel", "0.01", "--step", "1.7934613251452626e-306"], capsys, "rotation step")
     refused(["plan", str(box), "--mesh-points", "100000000"], capsys, "--mesh-points")
     refused(["render-scene", "--out", "x", "--views", "0"], capsys, "--views")
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 from voxgrasp.core.errors import VoxgraspError
@@ -135,8 +137,9 @@ class SearchConfig:
         object.__setattr__(self, "pad_shifts", tuple(float(x) for x in self.pad_shifts))
         if not self.pad_shifts or self.pad_shifts[0] != 0.0 or min(self.pad_shifts) < 0:
             raise VoxgraspError("pad_shifts must start with 0 (the pad centred on P1) and be non-negative, in metres")
+        # (a step so small that 360 / step overflows is no step: refused, not an OverflowError from round)
         k = 360.0 / self.rotation_step_deg if self.rotation_step_deg > 0 else 0.0
-        if not (self.rotation_step_deg > 0 and abs(k - round(k)) < 1e-9):
+        if not (self.rotation_step_deg > 0 and math.isfinite(k) and abs(k - round(k)) < 1e-9):
             raise VoxgraspError(f"rotation step must divide 360 degrees, got {self.rotation_step_deg}")
         if not 0 < self.normal_tolerance_deg < 90:
             raise VoxgraspError("normal tolerance must be between 0 and 90 degrees")
