@@ -131,9 +131,11 @@ def test_a_pick_at_the_desks_end_carries_sideways():
     assert report["success"], report["stages"]
     drop = np.array(report["drop_off_m"])
     assert abs(drop[0] - 3.73) < 1e-6 and 0.2 - 1e-6 <= abs(drop[1] - 2.58) <= 0.3 + 1e-6
-    # a base path or desk edge that rules a drop-off out is named with it
-    for c in report["candidates"]:
-        assert not c["rejected"].startswith("no drop-off") or "(" in c["rejected"].split(":", 1)[1]
+    # a drop-off that cannot be used is named with its reason, for every carry pose tried
+    off = run_pick(PickConfig(object_pose=(3.73, 2.58, 0.0, 2.59), drop_off=(3.0, 2.58)),
+                   sim_config=SimCfg(render=False)).report
+    assert not off["success"] and off["stages"][0]["reason"] == "no candidate grasp passed the trajectory checks"
+    assert off["candidates"] and all(c["rejected"].count("(3.00, 2.58) off the desk") == 3 for c in off["candidates"])
 
 
 def test_random_placements_lie_on_the_desk_and_repeat_with_the_seed():

@@ -172,17 +172,23 @@ def _traj_contacts(robot, qs: np.ndarray, env, caps, carried: np.ndarray | None,
     return sorted(hits)
 
 
-def _trajectory_hits(robot, traj, env, solid: np.ndarray, opening: float, hand, cfg: PickConfig) -> list:
-    """Contacts of a pick's trajectory (stage, part, other): the arm's capsules at every ``check_every``-th sample
-    of every stage (with the object's solid carried along in the lift and carry), and the open jaw along the
-    reach (joint space) against the object and the desk."""
-    q_grasp = traj.waypoints["grasp"]
+def _stage_hits(robot, q: np.ndarray, stages, env, solid: np.ndarray, q_grasp: np.ndarray, cfg: PickConfig) -> list:
+    """Contacts (stage, part, other) of the arm's capsules at every ``check_every``-th sample of every stage of
+    the joint path ``q``; in the lift and carry the object's ``solid`` moves with the hand from ``q_grasp`` (and
+    is no longer where ``env`` had it)."""
+    free = dataclasses.replace(env, object_points=np.zeros((0, 3)))
     hits = []
-    for name, i0, i1 in traj.stages:
+    for name, i0, i1 in stages:
         carried = solid if name in ("lift", "carry") else None
-        e = env if carried is None else dataclasses.replace(env, object_points=np.zeros((0, 3)))
-        hits += [(name,) + h for h in _traj_contacts(robot, traj.q[i0 : i1 + 1], e, cfg.capsules, carried,
-                                                     q_grasp, cfg.check_every)]
+        hits += [(name,) + h for h in _traj_contacts(robot, q[i0 : i1 + 1], env if carried is None else free,
+                                                     cfg.capsules, carried, q_grasp, cfg.check_every)]
+    return hits
+
+
+def _trajectory_hits(robot, traj, env, solid: np.ndarray, opening: float, hand, cfg: PickConfig) -> list:
+    """Contacts of a pick's trajectory (stage, part, other): :func:`_stage_hits`, and the open jaw along the
+    reach (joint space) against the object and the desk."""
+    hits = _stage_hits(robot, traj.q, traj.stages, env, solid, traj.waypoints["grasp"], cfg)
     i0, i1 = [(a, b) for n_, a, b in traj.stages if n_ == "reach"][0]
     for k in sorted(set(range(i0, i1 + 1, max(1, cfg.check_every))) | {i1}):
         hits += [("reach",) + h for h in hand_contacts(robot.hand_pose(traj.q[k]), opening, hand, env)]
@@ -225,12 +231,11 @@ def _drop_off(robot, traj, cfg: PickConfig, grid, env, rect: np.ndarray, solid: 
         drive[:, 0] = np.interp(s, cum, path[:, 0])
         drive[:, 1] = np.interp(s, cum, path[:, 1])
         ph = [("drive",) + h for h in _traj_contacts(robot, drive, env_p, cfg.capsules, solid, q_grasp, 1)]
-        qp = traj.q.copy()
+        # the place: the lift and carry reversed with the base moved by the shift
+        qp, qg = traj.q.copy(), q_grasp.copy()
         qp[:, :2] += shift
-        for name, i0, i1 in traj.stages:
-            carried = solid + np.array([shift[0], shift[1], 0.0]) if name in ("lift", "carry") else None
-            ph += [(name,) + h for h in _traj_contacts(robot, qp[i0 : i1 + 1], env_p, cfg.capsules, carried,
-                                                       qp[traj.stages[1][2]], cfg.check_every)]
+        qg[:2] += shift
+        ph += _stage_hits(robot, qp, traj.stages, env_p, solid + np.array([shift[0], shift[1], 0.0]), qg, cfg)
         if ph:
             why.append(f"{at} arm contacts " + ", ".join(sorted({f"{h[0]}:{h[1]}-{h[2]}" for h in ph})))
             continue
