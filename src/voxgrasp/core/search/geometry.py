@@ -178,13 +178,22 @@ def clearance_cells(hand: HandConfig, v: float, K: int, H: int, shifts: tuple, m
     ``L/2``, ``|b| <= pad_width/2``) has its cell centre within ``margin`` plus half a cell diagonal of it, per
     axis; the cells kept are those, so a voxel outside them is farther than ``margin`` from every box and the
     surface-clearance test need not read it.  Rotations as :func:`cell_lists`; offsets in [-H, H] (the caller
-    makes H large enough).  Returns ``(ptr, i, j)``, int64, read-only.
+    makes H large enough).  Returns ``(ptr, i, j, palm)``, int64, read-only; ``palm`` is 1 for the cells kept
+    for the palm's box (the others' voxels are farther than ``margin`` from it: only the fingers' test reads them).
+    A rotation's footprint cells (:func:`cell_lists`, its slot's) are left out unless kept for the palm: the pads
+    close on the nearest and farthest voxel under the footprint, so its voxels all lie between the pad planes,
+    where the fingers' test does not look.
     """
     L, W = hand.pad_length, hand.pad_width
     reach = margin + v * np.sqrt(0.5) + 1e-9
     idx = np.arange(-H, H + 1)
     I, J = (g.ravel() for g in np.meshgrid(idx, idx, indexing="ij"))
-    ptr, ci, cj = [0], [], []
+    _, _, slot_ptr, slot_rot, fp_ptr, fp_i, fp_j = cell_lists(hand, v, K, H, shifts)[:7]
+    slot_of = np.empty(len(slot_rot), np.int64)
+    for sl in range(len(slot_ptr) - 1):
+        slot_of[slot_rot[slot_ptr[sl]:slot_ptr[sl + 1]]] = sl
+    key = lambda i, j: (i + 4 * H) * (8 * H + 1) + (j + 4 * H)  # noqa: E731  (footprint offsets lie within [-4H, 4H])
+    ptr, ci, cj, cp = [0], [], [], []
     for sh in shifts:
         for k in range(K):
             xi = 2 * np.pi * k / K
@@ -192,13 +201,18 @@ def clearance_cells(hand: HandConfig, v: float, K: int, H: int, shifts: tuple, m
             ac = (I * c + J * s) * v + sh  # approach coordinate relative to the pad centre
             bc = np.abs(I * s - J * c) * v
             keep = (ac >= -L / 2 - hand.approach_distance - reach) & (ac <= L / 2 + reach) & (bc <= W / 2 + reach)
+            palm = np.zeros_like(keep)
             if hand.palm_depth > 0:
-                keep |= ((ac >= -L / 2 - hand.palm_depth - hand.approach_distance - reach) & (ac <= -L / 2 + reach)
-                         & (bc <= hand.palm_width / 2 + reach))
-            ci.append(I[keep]); cj.append(J[keep])
+                palm = ((ac >= -L / 2 - hand.palm_depth - hand.approach_distance - reach) & (ac <= -L / 2 + reach)
+                        & (bc <= hand.palm_width / 2 + reach))
+                keep |= palm
+            sl = slot_of[len(ptr) - 1]
+            footprint = key(fp_i[fp_ptr[sl]:fp_ptr[sl + 1]], fp_j[fp_ptr[sl]:fp_ptr[sl + 1]])
+            keep &= palm | ~np.isin(key(I, J), footprint)
+            ci.append(I[keep]); cj.append(J[keep]); cp.append(palm[keep])
             ptr.append(ptr[-1] + int(keep.sum()))
     out = (np.array(ptr, np.int64), np.ascontiguousarray(np.concatenate(ci), np.int64),
-           np.ascontiguousarray(np.concatenate(cj), np.int64))
+           np.ascontiguousarray(np.concatenate(cj), np.int64), np.ascontiguousarray(np.concatenate(cp), np.int64))
     for arr in out:
         arr.setflags(write=False)
     return out

@@ -128,6 +128,33 @@ def _gap2(q, s_all, t_all, d_all, v, cs, sn, ou, ow, oe, f_in, L, W, T, Pd, Pw, 
 
 
 @numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
+def _too_close(f0, f1, c0, g, sg_lin, sg_palm, col, head, stamp, nxt, s_all, t_all, d_all, v, cs, sn, ou, ow, oe, f_in,
+               L, W, T, Pd, Pw, Ph, D_app, inflation, surf_clear):
+    """Whether a voxel of the listed cells ``c0 + sg_lin[f0:f1]`` lies closer than ``surf_clear`` (plus the
+    inflation) to the palm's or a finger's swept box (the module docstring, "Clearances").  It stops at the first
+    such voxel, and it skips a cell from its column record alone where none of its voxels can be that close: its
+    depths all lie beyond the boxes' by more than the reach, or (a cell the palm's box is out of reach of) all
+    between the pad planes, where the fingers' test does not look; the reference search reads every voxel."""
+    reach = surf_clear + inflation + 1e-9
+    best = _BIG
+    for f in range(f0, f1):
+        c = c0 + sg_lin[f]
+        if stamp[c] != g:
+            continue
+        lo = col[4 * c] - oe
+        hi = col[4 * c + 1] - oe
+        if lo > Ph + reach or hi < -Ph - reach or (sg_palm[f] == 0 and lo >= -f_in - 1e-9 and hi <= f_in + 1e-9):
+            continue
+        q = head[c]
+        while q >= 0:
+            best = min(best, _gap2(q, s_all, t_all, d_all, v, cs, sn, ou, ow, oe, f_in, L, W, T, Pd, Pw, Ph, D_app))
+            q = nxt[q]
+        if best < _BIG and np.sqrt(best) - inflation < surf_clear - 1e-9:
+            return True
+    return False
+
+
+@numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
 def _surface_gap(s_all, t_all, d_all, v, cs, sn, ou, ow, oe, width, cl, L, W, T, Pd, Pw, Ph, D_app):
     """The smallest distance from the surface positions to the palm's swept box and, for the positions behind
     a pad's plane, to that finger's swept box (the fingers opened by ``cl``), m; ``(ou, ow, oe)`` is the grasp
@@ -194,7 +221,7 @@ def _clear_square(col, map_side, lo, n):
 def _search_kernel(surface, cells, params, out):
     """Fill ``out`` (:class:`KernelOutputs`) for every surface voxel and rotation (module docstring)."""
     centres, normals, consistency, group_ptr, group_members, ge, gu, gw, cx, cy, cz, r_cells = surface
-    H, K, rot_xi, rot_shift, slot_ptr, slot_rot, fp_ptr, fp_i, fp_j, fp_w, fp_lin, pm_ptr, pm_lin, map_side, sg_ptr, sg_lin = cells
+    H, K, rot_xi, rot_shift, slot_ptr, slot_rot, fp_ptr, fp_i, fp_j, fp_w, fp_lin, pm_ptr, pm_lin, map_side, sg_ptr, sg_lin, sg_palm = cells
     (v, L, W, max_open, T, Pd, Pw, clear, clear_min, D_app, cd, cos_tol, min_area, min_consistency, z_floor,
      z_support, surf_clear, inflation) = params
     reason, width_out, s1_out, s2_out, c1_out, c2_out, origin_out, clear_out, desk_out = out
@@ -483,15 +510,9 @@ def _search_kernel(surface, cells, params, out):
                                 nxt[q] = head[c]
                                 head[c] = q
                         ou, ow = np.floor(s_all[p] + _HALF) * v - psh * cs, np.floor(t_all[p] + _HALF) * v - psh * sn
-                        best = _BIG
-                        for f in range(sg_ptr[k], sg_ptr[k + 1]):
-                            c = c0 + sg_lin[f]
-                            q = head[c] if stamp[c] == g else -1
-                            while q >= 0:
-                                best = min(best, _gap2(q, s_all, t_all, d_all, v, cs, sn, ou, ow, dp + mid, width / 2 + cl,
-                                                       L, W, T, Pd, Pw, Ph, D_app))
-                                q = nxt[q]
-                        if best < _BIG and np.sqrt(best) - inflation < surf_clear - 1e-9:
+                        if _too_close(sg_ptr[k], sg_ptr[k + 1], c0, g, sg_lin, sg_palm, col, head, stamp, nxt, s_all, t_all,
+                                      d_all, v, cs, sn, ou, ow, dp + mid, width / 2 + cl, L, W, T, Pd, Pw, Ph, D_app, inflation,
+                                      surf_clear):
                             reason[p, k] = 9
                             continue
                     reason[p, k] = 0
@@ -562,8 +583,8 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
     map_side = 2 * (r_cells + H) + 3
     shifts = effective_pad_shifts(config, hand.pad_length, v)
     rot_xi, rot_shift, slot_ptr, slot_rot, fp_ptr, fp_i, fp_j, fp_w, pm_ptr, pm_i, pm_j = cell_lists(hand, float(v), K, H, shifts)
-    sg_ptr, sg_i, sg_j = (clearance_cells(hand, float(v), K, H, shifts, margin) if margin >= 0 else
-                          (np.zeros(len(rot_xi) + 1, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)))
+    sg_ptr, sg_i, sg_j, sg_palm = (clearance_cells(hand, float(v), K, H, shifts, margin) if margin >= 0 else
+                                   (np.zeros(len(rot_xi) + 1, np.int64),) + (np.zeros(0, np.int64),) * 3)
     R = len(rot_xi)
     reason = np.zeros((M, R), np.int8)
     width = np.full((M, R), np.nan)
@@ -582,7 +603,7 @@ def search_candidates(model: VoxelModel, hand: HandConfig = HandConfig(), config
     cells = CellLists(
         int(H), int(R), rot_xi, rot_shift, slot_ptr, slot_rot,
         fp_ptr, fp_i.astype(np.float64), fp_j.astype(np.float64), fp_w, fp_i * map_side + fp_j, pm_ptr, pm_i * map_side + pm_j,
-        int(map_side), sg_ptr, sg_i * map_side + sg_j,
+        int(map_side), sg_ptr, sg_i * map_side + sg_j, sg_palm,
     )
     params = KernelParams(
         float(v), float(hand.pad_length), float(hand.pad_width), float(hand.max_opening), float(hand.finger_thickness),

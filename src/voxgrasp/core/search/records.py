@@ -67,6 +67,8 @@ class CellLists(NamedTuple):
     sg_ptr, sg_lin : ndarray of int64
         Per rotation, the linear map offsets of the cells the surface-clearance test reads
         (:func:`voxgrasp.core.search.geometry.clearance_cells`; empty when it is no test).
+    sg_palm : ndarray of int64
+        Per entry of ``sg_lin``, 1 where the palm's box may lie within the test's reach of the cell's voxels.
     """
 
     H: int
@@ -85,6 +87,7 @@ class CellLists(NamedTuple):
     map_side: int
     sg_ptr: np.ndarray
     sg_lin: np.ndarray
+    sg_palm: np.ndarray
 
 
 class KernelParams(NamedTuple):
