@@ -1,3 +1,4 @@
+import dataclasses
 import json
 
 import numpy as np
@@ -159,6 +160,26 @@ def test_f5_is_left_out_by_default_and_pulls_the_grasp_axis_to_the_centre_of_mas
     dist = lambda g: np.linalg.norm(np.cross(g.contact2 - g.contact1, com - g.contact1)) / np.linalg.norm(g.contact2 - g.contact1)  # noqa: E731
     assert dist(r.grasps[0]) <= dist(base.grasps[0]) + 1e-9
     assert r.grasps[0].terms["F5"] == pytest.approx(1.0 + dist(r.grasps[0]) / 0.01)
+
+
+def test_f6_is_left_out_by_default_and_adds_its_log_with_its_weight(box_plan):
+    from voxgrasp.core.scoring.gravity_balance import centre_of_mass
+    from voxgrasp.core.scoring.torsion import f6_torsion, prior_mass
+
+    assert "F6" not in box_plan.terms and all("F6" not in g.terms for g in box_plan.grasps)
+    cloud = make_object("box", seed=0, shape_error=PAPER_SHAPE_ERROR)
+    obj = ObjectiveConfig(form="log", w1=1.0, w2=1.0)
+    r = plan(cloud, PlanConfig(objective=dataclasses.replace(obj, w6=2.0, density=800.0)), top=5)
+    base = plan(cloud, PlanConfig(objective=obj), top=5)
+    ok = np.isfinite(r.F)
+    np.testing.assert_array_equal(ok, np.isfinite(base.F))
+    np.testing.assert_allclose(r.F[ok], base.F[ok] + 2.0 * np.log(r.terms["F6"][ok]))
+    g = r.grasps[0]
+    mass = prior_mass(r.model, 800.0)
+    assert mass == pytest.approx(800.0 * r.model.solid.sum() * 0.005**3)
+    want = f6_torsion(g.contact1[None], g.contact2[None], [g.s1], [g.s2], centre_of_mass(r.model), mass, friction=0.5,
+                      squeeze_force=10.0, vertical_tolerance=np.deg2rad(10.0))[0]
+    assert g.terms["F6"] == pytest.approx(want)
 
 
 def test_bad_f1_at_cap():

@@ -117,6 +117,10 @@ RANGES: dict[str, Range] = {
     "ObjectiveConfig.w5": _r(0, 1e6),
     "ObjectiveConfig.s0_fraction": _r(0, 1.0, **_POS),
     "ObjectiveConfig.axis_scale": _r(0, 1.0, "m", **_POS),
+    "ObjectiveConfig.w6": _r(0, 1e6),
+    "ObjectiveConfig.density": _r(0, 30000.0, "kg/m³", **_POS),
+    "ObjectiveConfig.friction": _r(0, 10.0, **_POS),
+    "ObjectiveConfig.squeeze_force": _r(0, 1e4, "N", **_POS),
     "AntipodalConfig.top": _r(0, 100_000),
     # robot
     "RobotConfig.mount_xyz": _r(-10.0, 10.0, "m"),

@@ -244,6 +244,7 @@ def evaluate(objects: Sequence[PlacedObject], config: EvalConfig = EvalConfig(),
                "pad_shifts_m": list(config.plan.search.pad_shifts), "support": config.support, "objective": config.plan.objective.form,
                "s0_mode": config.plan.objective.s0_mode, "f1_at_cap": config.plan.objective.f1_at_cap,
                "w5": config.plan.objective.w5, "axis_scale_m": config.plan.objective.axis_scale,
+               "w6": config.plan.objective.w6,
                "antipodal_top": config.plan.antipodal.top, "model_trial_top": config.plan.model_trial.top,
                "normal_tolerance_deg": config.plan.search.normal_tolerance_deg, "level_deg": config.plan.search.level_deg,
                "resting_pose": sorted({getattr(o, "pose", "lowest") for o in objects}),
@@ -446,6 +447,7 @@ def _support_note(s: dict) -> str:
 def _ranking_note(s: dict) -> str:
     """F5 and the search settings that change the ranking, in the report's header (absent in older reports)."""
     note = f", F5 weight {s['w5']:g} at L = {1000 * s['axis_scale_m']:g} mm" if s.get("w5") else ""
+    note += f", F6 weight {s['w6']:g}" if s.get("w6") else ""
     if s.get("antipodal_top"):
         note += f", the more antipodal of the {s['antipodal_top']} best first"
     if "normal_tolerance_deg" in s:

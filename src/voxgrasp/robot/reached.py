@@ -42,6 +42,7 @@ from voxgrasp.core.hand import HandConfig, hand_lowest_point
 from voxgrasp.core.scoring.contact_area import combine_contacts, f1_contact_area
 from voxgrasp.core.scoring.gravity_balance import centre_of_mass, f2_gravity_balance, f5_axis_distance, solid_columns
 from voxgrasp.core.scoring.objective import ObjectiveConfig, objective
+from voxgrasp.core.scoring.torsion import f6_torsion, prior_mass
 from voxgrasp.core.voxel_model import VoxelModel
 
 __all__ = ["PoseScore", "ReachedScoring", "score_pose", "pose_difference", "DROP_REASONS"]
@@ -67,7 +68,7 @@ class PoseScore:
     reason : str
         ``""`` when the pose can be taken, else a key of :data:`DROP_REASONS`.
     F : float
-        The grasp's own objective (w1 F1 + w2 F2 [+ w5 F5], or the log form), inf when dropped.
+        The grasp's own objective (w1 F1 + w2 F2 [+ w5 F5 + w6 F6], or the log form), inf when dropped.
     terms : dict of str to float
         F1, F2 (F5 with its weight positive).
     width : float
@@ -243,5 +244,9 @@ def score_pose(model: VoxelModel, hand2obj: np.ndarray, hand: HandConfig = HandC
     if objective_config.w5 > 0:
         terms["F5"] = float(f5_axis_distance(c1[None], c2[None], centre_of_mass(model),
                                              scale=objective_config.axis_scale)[0])
+    if objective_config.w6 > 0:
+        terms["F6"] = float(f6_torsion(c1[None], c2[None], np.array([s1]), np.array([s2]), centre_of_mass(model),
+                                       prior_mass(model, objective_config.density), friction=objective_config.friction,
+                                       squeeze_force=objective_config.squeeze_force, vertical_tolerance=vertical_tolerance)[0])
     F = float(objective({k: np.array([x]) for k, x in terms.items()}, objective_config)[0])
     return PoseScore("", F, terms, width, s1, s2, c1, c2, 2 * half)

@@ -45,6 +45,16 @@ class ObjectiveConfig:
         F5 is not computed.  Not the paper's; an option.
     axis_scale : float
         F5's length scale L, metres (F5 = 2 at d = L).
+    w6 : float
+        Weight of F6 = 1 + m g h / ((2/3) μ N (a1 + a2)), gravity's torque about the grasp axis against the
+        pads' torsional friction (:mod:`voxgrasp.core.scoring.torsion`).  0 (the default): F6 is not computed.
+        Not the paper's; an option.
+    density : float
+        F6's prior on the object's density, kg/m³: its mass is this times the volumetric model's solid volume.
+    friction : float
+        F6's prior on the friction coefficient between pads and object.
+    squeeze_force : float
+        F6's prior on each pad's normal force, N.
     s0_fraction : float
         S0 of eq. 2 as a fraction of the pad area.
     s0_mode : str
@@ -83,9 +93,13 @@ class ObjectiveConfig:
     f1_at_cap: str = "jump"
     w5: float = 0.0
     axis_scale: float = 0.01
+    w6: float = 0.0
+    density: float = 1000.0
+    friction: float = 0.5
+    squeeze_force: float = 10.0
 
     def __post_init__(self) -> None:
-        if min(self.w1, self.w2, self.w3, self.w4, self.w5) < 0 or self.s0_fraction <= 0:
+        if min(self.w1, self.w2, self.w3, self.w4, self.w5, self.w6) < 0 or self.s0_fraction <= 0:
             raise VoxgraspError("objective weights must be non-negative and s0_fraction positive")
         if self.form not in ("sum", "log"):
             raise VoxgraspError(f"objective form must be 'sum' (the paper's eq. 1) or 'log', got {self.form!r}")
@@ -95,6 +109,8 @@ class ObjectiveConfig:
             raise VoxgraspError(f"f1_at_cap must be 'jump' (eq. 2) or 'continuous', got {self.f1_at_cap!r}")
         if not 0 < self.axis_scale <= 1.0:
             raise VoxgraspError(f"axis_scale is a length in metres (0 < L <= 1), got {self.axis_scale!r}")
+        if not (self.density > 0 and self.friction > 0 and self.squeeze_force > 0):
+            raise VoxgraspError("F6's density (kg/m³), friction and squeeze force (N) must be positive")
 
     def weights(self) -> dict[str, float]:
         """Weight per registered term name (:data:`voxgrasp.core.scoring.terms.TERMS`)."""
@@ -109,7 +125,7 @@ def objective(terms: dict[str, np.ndarray], config: ObjectiveConfig) -> np.ndarr
     Parameters
     ----------
     terms : dict of str to ndarray
-        ``"F1"`` … ``"F5"``, each of the same shape.
+        ``"F1"`` … ``"F6"``, each of the same shape.
     config : ObjectiveConfig
 
     Returns

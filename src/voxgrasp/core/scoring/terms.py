@@ -15,6 +15,8 @@ F2        gravity balance, eq. 3 (:mod:`.gravity_balance`)            w2      eq
 F3        manipulability, eq. 4 (robot stage)                         w3      eq. 4
 F4        base motion (robot stage)                                   w4      §IV.F
 F5        centre of mass's distance from the grasp axis               w5      not the paper's
+F6        gravity's torque about the axis / torsional friction        w6      not the paper's
+          (:mod:`.torsion`)
 ========  ==========================================================  ======  ================
 """
 
@@ -127,8 +129,20 @@ def _f5(x: TermInputs) -> np.ndarray:
     return f5_axis_distance(x.c1, x.c2, centre_of_mass(x.model), scale=x.config.objective.axis_scale)
 
 
+def _f6(x: TermInputs) -> np.ndarray:
+    from voxgrasp.core.scoring.gravity_balance import centre_of_mass
+    from voxgrasp.core.scoring.torsion import f6_torsion, prior_mass
+
+    if not len(x.index):
+        return np.empty(0)
+    obj = x.config.objective
+    return f6_torsion(x.c1, x.c2, x.s1, x.s2, centre_of_mass(x.model), prior_mass(x.model, obj.density), friction=obj.friction,
+                      squeeze_force=obj.squeeze_force, vertical_tolerance=np.deg2rad(x.config.search.vertical_tolerance_deg))
+
+
 register_term(Term("F1", "w1", _f1, log_form=True, always=True))
 register_term(Term("F2", "w2", _f2, log_form=True, always=True, infeasible_reason=8))
 register_term(Term("F3", "w3"))
 register_term(Term("F4", "w4"))
 register_term(Term("F5", "w5", _f5, log_form=True))
+register_term(Term("F6", "w6", _f6, log_form=True))
