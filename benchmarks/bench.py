@@ -111,8 +111,9 @@ def bench_plan_presets(repeat: int, progress: bool = False) -> str:
         rows.append([name, f"{t['default'] * 1e3:.1f}", f"{t['paper'] * 1e3:.1f}", f"{t['default'] / t['paper']:.1f}×",
                      f"{search * 1e3:.1f}"])
     return ("Whole `plan()` (voxelize, search, scoring, stages), the paper's shape error, seed 0, one core.  The default "
-            "preset searches three pad positions and tests the 2 mm surface clearance of every candidate that passes the "
-            "other tests (a pass over the surface voxels each).\n\n"
+            "preset searches three pad positions (three times the paper's candidates) and tests the 2 mm surface clearance "
+            "of every candidate that passes the other tests (the voxels of the cells near the hand's swept boxes, "
+            "until one is too close).\n\n"
             + _table(["object", "default ms", "paper ms", "default / paper", "default: search ms"], rows)
             + f"\nSlowest object with the default preset: {worst * 1e3:.1f} ms (issue 26: ≤ 10 ms for every paper object with "
               f"the default configuration: {'met' if worst <= 0.010 else 'NOT met'}).\n")

@@ -214,6 +214,7 @@ RANGES: dict[str, Range] = {
     "CompletionConfig.footprint_margin": _r(0, 100.0, "voxels"),
     "CompletionConfig.normal_sigma": _r(0, 100.0, "voxels"),
     "CompletionConfig.occluded_extension": _r(0, 1.0, "m"),
+    "CompletionConfig.free_margin": _r(0, 1.0, "m"),
     "SegmentConfig.plane_threshold": _r(0, 1.0, "m", **_POS),
     "SegmentConfig.ransac_points": _r(3, 10_000_000),
     "SegmentConfig.ransac_trials": _r(1, 100_000),

@@ -17,10 +17,16 @@ On the voxel lattice of the object frame (plane z = 0, +z up; see
   ``occluded_extension`` (12 mm) away from each camera (plus half a voxel) —
   the far side of a bulging object (a fruit, a lying bottle) reaches beyond
   the outline the camera saw — and
-* no camera saw through it: in every view, the voxel lies no nearer than the
-  observed surface (depth measured at its pixel, the minimum over the pixels
-  its extent covers, less half a voxel diagonal).  A pixel without a
-  measurement sees nothing, so it carves nothing.
+* no camera saw through it.  A view sees through a voxel when none of the voxel's
+  27 sample points (the centres of its 3 × 3 × 3 sub-cubes) lies less than
+  ``free_margin`` in front of the surface measured at its own pixel, or
+  behind it, and at least half of them were measured.  A pixel without a
+  measurement neither carves nor keeps; a voxel holding an observed point is
+  never carved.  (Each sample is tested along its own ray: a test of the
+  voxel's centre against the nearest depth over the square of pixels round it
+  could never carve the space just above the desk, where that square always
+  holds desk nearer than the voxel — a skirt round every low object that
+  blocked the pads.)
 
 These voxels, kept where they connect to the observed surface, are the
 **solid**: everything inside the object's footprint that was not observed
@@ -82,6 +88,10 @@ class CompletionConfig:
         The footprint hull is grown by this many voxel edges.
     normal_sigma : float
         Gaussian smoothing of the solid for the hypothesised normals, voxel edges.
+    free_margin : float
+        A sample point is seen in front of the surface when it lies more than this nearer than the depth
+        measured at its pixel, metres (4 mm: three standard deviations of the depth noise of
+        :class:`~voxgrasp.perception.fusion.DepthNoise` at 0.6 m, 1.3 mm).
     occluded_extension : float
         The footprint also covers the observed outline moved this far away from
         each camera (in the plane), metres: room for a far side that bulges
@@ -95,6 +105,7 @@ class CompletionConfig:
     footprint_margin: float = 0.5
     normal_sigma: float = 1.0
     occluded_extension: float = 0.012
+    free_margin: float = 0.004
 
 
 @dataclass(frozen=True, eq=False)
@@ -123,21 +134,26 @@ class Completion:
         return int(self.hypothesised.sum())
 
 
-def _free_in_view(centres_world: np.ndarray, view: View, v: float) -> np.ndarray:
-    """Voxels a view saw through: in front of the observed surface at their pixels (conservatively)."""
+def _free_in_view(centres_world: np.ndarray, view: View, v: float, margin: float, chunk: int = 20_000) -> np.ndarray:
+    """Voxels a view saw through (module notes): none of each voxel's 27 sample points at or behind the surface
+    measured at its pixel (within ``margin``), and at least half of them measured in front of it."""
     cam = view.camera
-    u, vv, z = cam.project(centres_world)
-    half = v * np.sqrt(3) / 2
-    ok = np.isfinite(u) & (z > 1e-6)
-    zt = np.median(z[ok]) if ok.any() else 1.0
-    r = int(np.ceil(cam.fx * half / max(zt - half, 1e-3)))
-    dmin = ndimage.minimum_filter(view.depth, size=2 * r + 1, mode="constant", cval=0.0)  # no measurement -> 0 -> carves nothing
-    ui = np.floor(u + 0.5)
-    vi = np.floor(vv + 0.5)
-    ok &= (ui >= 0) & (ui < cam.width) & (vi >= 0) & (vi < cam.height)
-    free = np.zeros(len(z), bool)
-    d = dmin[vi[ok].astype(np.int64), ui[ok].astype(np.int64)]
-    free[ok] = (d > 0) & (z[ok] < d - half)
+    g = (np.arange(3) - 1) * (v / 3)
+    offsets = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+    free = np.zeros(len(centres_world), bool)
+    for a in range(0, len(centres_world), chunk):
+        pts = (centres_world[a:a + chunk, None, :] + offsets[None]).reshape(-1, 3)
+        u, vv, z = cam.project(pts)
+        ok = np.isfinite(u) & np.isfinite(vv) & (z > 1e-6)
+        ui = np.where(ok, np.floor(np.where(ok, u, 0) + 0.5), -1)
+        vi = np.where(ok, np.floor(np.where(ok, vv, 0) + 0.5), -1)
+        ok &= (ui >= 0) & (ui < cam.width) & (vi >= 0) & (vi < cam.height)
+        d = np.zeros(len(pts))
+        d[ok] = view.depth[vi[ok].astype(np.int64), ui[ok].astype(np.int64)]
+        measured = ok & (d > 0)
+        ahead = measured & (z < d - margin)
+        n = len(offsets)
+        free[a:a + chunk] = ((measured & ~ahead).reshape(-1, n).sum(axis=1) == 0) & (ahead.reshape(-1, n).sum(axis=1) * 2 >= n)
     return free
 
 
@@ -194,7 +210,7 @@ def carve_solid(observed: OrientedPoints, views: list[View], obj2world: np.ndarr
     centres_world = (grid * v) @ obj2world[:3, :3].T + obj2world[:3, 3]
     free = np.zeros(len(grid), bool)
     for view in views:
-        free |= _free_in_view(centres_world, view, v)
+        free |= _free_in_view(centres_world, view, v, config.free_margin)
     solid = grid[~free]
     # keep what connects to the observed surface (26-connected), drop carving leftovers
     glo = grid.min(axis=0)
