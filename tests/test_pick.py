@@ -135,7 +135,11 @@ def test_a_pick_at_the_desks_end_carries_sideways():
     off = run_pick(PickConfig(object_pose=(3.73, 2.58, 0.0, 2.59), drop_off=(3.0, 2.58)),
                    sim_config=SimCfg(render=False)).report
     assert not off["success"] and off["stages"][0]["reason"] == "no candidate grasp passed the trajectory checks"
-    assert off["candidates"] and all(c["rejected"].count("(3.00, 2.58) off the desk") == 3 for c in off["candidates"])
+    # (a candidate the trajectory checks reject before the drop-off is chosen names that reason instead)
+    named = [c["rejected"].count("(3.00, 2.58) off the desk") for c in off["candidates"]]
+    assert off["candidates"] and sum(n == 3 for n in named) >= 1
+    assert all(n == 3 or (n == 0 and "arm contact along the trajectory" in c["rejected"])
+               for n, c in zip(named, off["candidates"]))
 
 
 def test_random_placements_lie_on_the_desk_and_repeat_with_the_seed():

@@ -136,7 +136,7 @@ def test_cli_plan_with_robot_json(tmp_path, capsys):
     for key in ("base_pose", "q_rad_or_m", "F3", "F4", "ik_position_error_m", "ik_orientation_error_rad", "base_path_m"):
         assert key in g["robot"]
     assert data["robot"]["ik_solves"] >= 1
-    assert set(g["terms"]) == {"F1", "F2", "F3", "F4", "F5"}  # the default preset weighs F5 (w5 = 3)
+    assert set(g["terms"]) == {"F1", "F2", "F3", "F4", "F5", "F6"}  # the default preset weighs F5 and F6 (w5 = w6 = 3)
     assert data["config"]["search"]["surface_clearance"] == 0.002
 
 

@@ -168,7 +168,7 @@ def score_pose(model: VoxelModel, hand2obj: np.ndarray, hand: HandConfig = HandC
     hand : HandConfig
     objective_config : ObjectiveConfig
     contact_depth : float
-        In voxel edges (as :class:`voxgrasp.core.search.kernel.SearchConfig`).
+        In voxel edges (as :class:`voxgrasp.core.search.config.SearchConfig`).
     normal_tolerance : float
         rad.
     support_z : float, optional

@@ -25,6 +25,6 @@ normals; small contact; collision; surface clearance.
 from voxgrasp.core.search.candidates import Candidates
 from voxgrasp.core.search.config import REASON_KEYS, REASONS, SearchConfig
 from voxgrasp.core.search.geometry import closing_basis, level_normals
-from voxgrasp.core.search.kernel import search_candidates
+from voxgrasp.core.search.candidate_search import search_candidates
 
 __all__ = ["SearchConfig", "Candidates", "REASONS", "REASON_KEYS", "search_candidates", "closing_basis", "level_normals"]
