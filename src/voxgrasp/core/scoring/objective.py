@@ -46,7 +46,7 @@ class ObjectiveConfig:
     axis_scale : float
         F5's length scale L, metres (F5 = 2 at d = L).
     w6 : float
-        Weight of F6 = 1 + m g h / ((2/3) μ N (a1 + a2)), gravity's torque about the grasp axis against the
+        Weight of F6 = 1 + m g h sin β / ((2/3) μ N (a1 + a2)), gravity's torque about the grasp axis against the
         pads' torsional friction (:mod:`voxgrasp.core.scoring.torsion`).  0 (the default): F6 is not computed.
         Not the paper's; an option.
     density : float
