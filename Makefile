@@ -20,9 +20,14 @@ $(STAMP): pyproject.toml constraints.txt $(VIEWER_JS)
 	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[all]'
 	# the held-out objects' meshes: only robosuite's asset files are used, so none of its dependencies
 	$(BIN)/python -m pip install --quiet -c constraints.txt --no-deps 'robosuite==1.5.1'
+	# the package's bytecode now (pip does it for site-packages; an editable install's sources are compiled on
+	# import, and not at all where PYTHONDONTWRITEBYTECODE is set: then every process compiles them, ~0.1 s)
+	$(BIN)/python -m compileall -q src/voxgrasp
 	# compile the numba kernels into their cache now, not in the user's first plan
 	$(BIN)/python -m voxgrasp.core.warmup examples/balanced.toml
 	$(BIN)/python -m voxgrasp.robot.warmup
+	# and the core's kernels into an extension module, so a plan process need not import numba (core/aot.py)
+	$(BIN)/python -m voxgrasp.core.aot examples/balanced.toml
 	touch $(STAMP)
 
 viewer: $(VIEWER_JS)

@@ -72,9 +72,17 @@ def process_times(argv: list[str], repeat: int, *, cwd: str | os.PathLike | None
 
 def bench_startup(repeat: int, *, tmp: str | os.PathLike) -> str:
     """Table: a fresh ``voxgrasp plan --object box`` process and a bare ``import voxgrasp``, median wall time."""
+    from voxgrasp.core.jit import aot_status
+
     target = 0.6
+    status = aot_status()
     plan_t = process_times(_voxgrasp_command() + PLAN_BOX, repeat, cwd=tmp)
     paper_t = process_times(_voxgrasp_command() + PLAN_BOX + ["--config", "paper"], repeat, cwd=tmp)
+    os.environ["VOXGRASP_JIT"] = "1"
+    try:
+        numba_t = process_times(_voxgrasp_command() + PLAN_BOX, repeat, cwd=tmp)
+    finally:
+        del os.environ["VOXGRASP_JIT"]
     import_t = process_times([sys.executable, "-c", "import voxgrasp"], repeat, cwd=tmp)
     bare_t = process_times([sys.executable, "-c", "pass"], repeat, cwd=tmp)
     numpy_t = process_times([sys.executable, "-c", "import numpy"], repeat, cwd=tmp)
@@ -86,22 +94,27 @@ def bench_startup(repeat: int, *, tmp: str | os.PathLike) -> str:
 
     wall = float(np.median(plan_t[:, 0]))
     rows = [
-        row("`voxgrasp plan --object box` (warm numba cache)", plan_t, f"≤ {target:g} s wall: {'met' if wall <= target else 'NOT met'}"),
+        row(f"`voxgrasp plan --object box` ({'ahead-of-time kernels' if status['used'] else 'numba cache: ' + status['reason']})",
+            plan_t, f"≤ {target:g} s wall: {'met' if wall <= target else 'NOT met'}"),
         row("`voxgrasp plan --object box --config paper`", paper_t, "–"),
+        row("`VOXGRASP_JIT=1 voxgrasp plan --object box` (the kernels through numba's cache, no ahead-of-time module)",
+            numba_t, "–"),
         row("`python -c 'import voxgrasp'`", import_t, "–"),
         row("`python -c 'import numpy'` (for scale)", numpy_t, "–"),
         row("numba's floor: one trivial `@njit(cache=True)` function loaded from its cache and called", floor_t,
-            f"the floor of any numba-cached process: {'below' if np.median(floor_t[:, 0]) <= target else 'above'} {target:g} s"),
+            f"{'below' if np.median(floor_t[:, 0]) <= target else 'above'} {target:g} s"),
         row("`python -c 'pass'` (the interpreter alone)", bare_t, "–"),
     ]
     header = ["fresh process", "median wall s", "wall range s", "median CPU s (user + sys)", "target (issue 26: warm process)"]
     out = ["| " + " | ".join(header) + " |", "|---|---:|---:|---:|---:|"] + ["| " + " | ".join(r) + " |" for r in rows]
     return (f"Median of {max(1, repeat)} fresh processes after one warm-up run; the planning configuration is the preset "
             "`default` (what `voxgrasp plan` uses: three pad positions, the 2 mm surface clearance, no robot, no model trial), "
-            "and beside it the paper's method.  The numba row is what any process that loads numba-compiled code from "
-            "numba's cache pays before it does any work (import numba, and on the first cached function numba fills "
-            "its typing and lowering registries, which imports scipy.linalg for its BLAS check): the warm-process "
-            "target cannot be met while the kernels load through numba at run time.\n\n" + "\n".join(out) + "\n\n"
+            "and beside it the paper's method.  Set-up builds the core's kernels ahead of time (`python -m voxgrasp.core.aot`, "
+            "the Makefile's venv step), so a plan process does not import numba; the `VOXGRASP_JIT=1` row is the same "
+            "command through numba's on-disk cache, as a process runs without that module.  The numba floor row is what any "
+            "process that loads numba-compiled code from numba's cache pays before it does any work (import numba, and "
+            "on the first cached function numba fills its typing and lowering registries, which imports scipy.linalg "
+            "for its BLAS check).\n\n" + "\n".join(out) + "\n\n"
             + import_profile(_voxgrasp_command() + PLAN_BOX, cwd=tmp))
 
 

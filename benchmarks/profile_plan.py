@@ -25,12 +25,14 @@ def _wrap_kernels(spent: dict) -> list[tuple[object, str, object]]:
     """Replace the module-level numba dispatchers of voxgrasp's loaded modules by timing wrappers."""
     from numba.core.registry import CPUDispatcher
 
+    from voxgrasp.core.jit import Kernel
+
     undo = []
     for mod_name, mod in list(sys.modules.items()):
         if not mod_name.startswith("voxgrasp.") or mod is None:
             continue
         for attr, value in list(vars(mod).items()):
-            if isinstance(value, CPUDispatcher):
+            if isinstance(value, (CPUDispatcher, Kernel)):
                 label = f"{mod_name}.{attr}"
 
                 def timed(*args, _f=value, _label=label, **kwargs):

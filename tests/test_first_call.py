@@ -1,4 +1,8 @@
-"""A fresh process plans the box without compiling: the warm-up's numba cache is found and valid."""
+"""A fresh process plans the box without compiling: the warm-up's numba cache is found and valid.
+
+Plans normally go through the ahead-of-time module and import no numba (tests/test_aot.py); these tests
+check the path a process takes without it (``VOXGRASP_JIT=1``, or a module built for other sources).
+"""
 
 import json
 import os
@@ -29,6 +33,7 @@ print(json.dumps({"rc": rc, "stats": stats}))
 
 def _run(src: Path, *args: str, code: str | None = None, module: str = "voxgrasp.core.warmup") -> subprocess.CompletedProcess:
     env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
+    env["VOXGRASP_JIT"] = "1"
     env["PYTHONPATH"] = os.pathsep.join([str(src)] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
     cmd = [sys.executable, "-c", code, *args] if code else [sys.executable, "-m", module, *args]
     out = subprocess.run(cmd, env=env, cwd=src.parent, capture_output=True, text=True, timeout=900)

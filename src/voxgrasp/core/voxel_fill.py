@@ -13,13 +13,14 @@ Cells beyond the grid count as empty (``border_value=0``), as in ``scipy.ndimage
 
 from __future__ import annotations
 
-import numba
 import numpy as np
+
+from voxgrasp.core.jit import njit
 
 __all__ = ["close_cube", "outside_of", "grow_within"]
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _at(grid, axis, i, j, k, t):
     """``grid`` at index ``t`` along ``axis``, the other two indices those of (i, j, k)."""
     if axis == 0:
@@ -29,7 +30,7 @@ def _at(grid, axis, i, j, k, t):
     return grid[i, j, t]
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _run_filter(grid, axis, radius, take_max):
     """Max (dilation) or min (erosion) over ``radius`` cells each way along ``axis``; beyond the grid is False."""
     nx, ny, nz = grid.shape
@@ -64,7 +65,7 @@ def close_cube(grid: np.ndarray, iterations: int) -> np.ndarray:
     return g
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _flood(wall):
     nx, ny, nz = wall.shape
     out = np.zeros(wall.shape, np.bool_)
@@ -107,7 +108,7 @@ def outside_of(wall: np.ndarray) -> np.ndarray:
     return _flood(np.ascontiguousarray(wall, dtype=np.bool_))
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _grow(seed, mask, iterations):
     nx, ny, nz = seed.shape
     cur = seed.copy()

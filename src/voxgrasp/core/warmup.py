@@ -62,14 +62,19 @@ def box_cloud(size=(0.030, 0.120, 0.060), n_points: int = 8400, *, rng: np.rando
 
 
 def numba_dispatchers(prefix: str = "voxgrasp") -> dict[str, object]:
-    """The numba dispatchers of the loaded modules named ``prefix...``, by ``module.function``."""
+    """The numba dispatchers of the loaded modules named ``prefix...``, by ``module.function`` (a
+    :class:`~voxgrasp.core.jit.Kernel`'s once it has created one)."""
     from numba.core.registry import CPUDispatcher
+
+    from voxgrasp.core.jit import Kernel
 
     out = {}
     for name, module in list(sys.modules.items()):
         if module is None or not name.startswith(prefix):
             continue
         for attr, obj in list(vars(module).items()):
+            if isinstance(obj, Kernel):
+                obj = obj._dispatcher  # created on first use, and only when the call did not go ahead of time
             if isinstance(obj, CPUDispatcher) and obj.__module__ == name:
                 out[f"{name}.{attr}"] = obj
     return out
@@ -88,7 +93,10 @@ def warm_up(config_paths=(), voxel_sizes=VOXEL_SIZES) -> dict[str, tuple[int, in
         Voxel sizes of the default configuration's runs, m.
     """
     from voxgrasp.core.config import load_config
+    from voxgrasp.core.jit import use_numba_only
     from voxgrasp.core.planner import PlanConfig, plan
+
+    use_numba_only()  # numba's cache is what this fills, even where the ahead-of-time module exists
 
     cloud = box_cloud(rng=np.random.default_rng(0))
     default = load_config(None)

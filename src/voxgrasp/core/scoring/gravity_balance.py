@@ -38,10 +38,10 @@ mass of the volumetric model and ≥ 1 elsewhere, like F1 and F2.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from voxgrasp.core.errors import VoxgraspError
+from voxgrasp.core.jit import njit
 from voxgrasp.core.voxel_model import VoxelModel
 
 __all__ = ["solid_columns", "f2_gravity_balance", "f2_reference", "centre_of_mass", "f5_axis_distance"]
@@ -63,7 +63,7 @@ def solid_columns(model: VoxelModel) -> tuple[np.ndarray, np.ndarray]:
     return xy.astype(np.float64), counts[tuple(ij.T)].astype(np.float64)
 
 
-@numba.njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False)
 def _f2_kernel(c1, c2, xy, weight, sin_vertical):
     n = c1.shape[0]
     out = np.empty(n)

@@ -61,8 +61,9 @@ Closing axes, rotations and the exact definitions: :mod:`voxgrasp.core.search`; 
 
 from __future__ import annotations
 
-import numba
 import numpy as np
+
+from voxgrasp.core.jit import njit
 
 __all__ = ["_search_kernel", "_surface_gap"]
 
@@ -75,7 +76,7 @@ _BIG = 1e30
 _HALF = 0.5 + 1e-7  # cell = floor(coordinate / v + _HALF): a position exactly half-way falls alike here and in the reference
 
 
-@numba.njit(cache=True, inline="always", fastmath={"nsz", "arcp", "contract", "reassoc"})
+@njit(cache=True, inline="always", fastmath={"nsz", "arcp", "contract", "reassoc"})
 def _below_support(cs, sn, shift_k, pz, uz, wz, ez, ax_lo, ax_hi, L, W, T, cd, max_open, D_app, clear, z_floor):
     """Whether the hand of rotation xi (cs, sn = cos xi, sin xi; pad centre ``shift_k`` back from P1) is below the support plane
     for every pad depth the axis column allows (d_front in [-cd, ax_lo], d_back in [ax_hi, ax_lo + max_open]):
@@ -96,7 +97,7 @@ def _below_support(cs, sn, shift_k, pz, uz, wz, ez, ax_lo, ax_hi, L, W, T, cd, m
     return best < z_floor - 1e-9
 
 
-@numba.njit(cache=True, inline="always", fastmath={"nsz", "arcp", "contract", "reassoc"})
+@njit(cache=True, inline="always", fastmath={"nsz", "arcp", "contract", "reassoc"})
 def _gap2(q, s_all, t_all, d_all, v, cs, sn, ou, ow, oe, f_in, L, W, T, Pd, Pw, Ph, D_app):
     """Squared distance of surface position ``q`` to the palm's swept box and, behind a pad's plane, to that
     finger's (``_BIG`` when neither applies)."""
@@ -119,7 +120,7 @@ def _gap2(q, s_all, t_all, d_all, v, cs, sn, ou, ow, oe, f_in, L, W, T, Pd, Pw, 
     return best
 
 
-@numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
+@njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
 def _too_close(f0, f1, c0, g, sg_lin, sg_palm, col, head, stamp, nxt, s_all, t_all, d_all, v, cs, sn, ou, ow, oe, f_in,
                L, W, T, Pd, Pw, Ph, D_app, inflation, surf_clear):
     """Whether a voxel of the listed cells ``c0 + sg_lin[f0:f1]`` lies closer than ``surf_clear`` (plus the
@@ -146,7 +147,7 @@ def _too_close(f0, f1, c0, g, sg_lin, sg_palm, col, head, stamp, nxt, s_all, t_a
     return False
 
 
-@numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
+@njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
 def _surface_gap(s_all, t_all, d_all, v, cs, sn, ou, ow, oe, width, cl, L, W, T, Pd, Pw, Ph, D_app):
     """The smallest distance from the surface positions to the palm's swept box and, for the positions behind
     a pad's plane, to that finger's swept box (the fingers opened by ``cl``), m; ``(ou, ow, oe)`` is the grasp
@@ -158,7 +159,7 @@ def _surface_gap(s_all, t_all, d_all, v, cs, sn, ou, ow, oe, width, cl, L, W, T,
     return np.inf if best >= _BIG else np.sqrt(best)
 
 
-@numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
+@njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
 def _project(X, Y, Z, NX, NY, NZ, ex, ey, ez, ux, uy, uz, wx, wy, wz, inv_v, i0, j0, map_side, s_all, t_all, d_all, n_all, c_all):
     """Every surface voxel in the closing frame (e, u, w): lateral cell coordinates, depth, normal · -e, map cell."""
     for q in range(X.shape[0]):
@@ -172,7 +173,7 @@ def _project(X, Y, Z, NX, NY, NZ, ex, ey, ez, ux, uy, uz, wx, wy, wz, inv_v, i0,
         c_all[q] = np.int32(sq + _HALF - i0) * map_side + np.int32(tq + _HALF - j0)
 
 
-@numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
+@njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
 def _fill_axis_columns(c_all, d_all, mark, g, axc):
     """Depth range of the columns marked with group ``g`` (axc[2c] = min, axc[2c+1] = max)."""
     for q in range(c_all.shape[0]):
@@ -182,7 +183,7 @@ def _fill_axis_columns(c_all, d_all, mark, g, axc):
             axc[2 * c + 1] = max(axc[2 * c + 1], d_all[q])
 
 
-@numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
+@njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
 def _fill_columns(c_all, d_all, n_all, cos_tol, col):
     """Every surface voxel into its column record (dmin, dmax, fmin, bmax)."""
     for q in range(c_all.shape[0]):
@@ -196,7 +197,7 @@ def _fill_columns(c_all, d_all, n_all, cos_tol, col):
         col[c4 + 3] = max(col[c4 + 3], d if cosn <= -cos_tol else -_BIG)
 
 
-@numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
+@njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
 def _clear_square(col, map_side, lo, n):
     """Empty the column records of the square of cells [lo, lo + n)², which holds every surface voxel's cell
     (contiguous stores: twice as fast as emptying the voxels' own cells, which are scattered)."""
@@ -209,7 +210,7 @@ def _clear_square(col, map_side, lo, n):
             col[base + 4 * k + 3] = -_BIG
 
 
-@numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
+@njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
 def _search_kernel(surface, cells, params, out):
     """Fill ``out`` (:class:`KernelOutputs`) for every surface voxel and rotation (module docstring)."""
     centres, normals, consistency, group_ptr, group_members, ge, gu, gw, cx, cy, cz, r_cells = surface
