@@ -118,6 +118,52 @@ def bench_startup(repeat: int, *, tmp: str | os.PathLike) -> str:
             + import_profile(_voxgrasp_command() + PLAN_BOX, cwd=tmp))
 
 
+def in_process(repeat: int = 7, rounds: int = 3) -> str:
+    """Table: ``plan()`` of each paper object in one process, through the ahead-of-time module and through numba,
+    alternating rounds (median ms of ``repeat`` plans per round, median over rounds)."""
+    import time as _time
+
+    from voxgrasp.core import jit
+    from voxgrasp.core.config import load_config
+    from voxgrasp.core.planner import plan
+    from voxgrasp.perception.objects import make_object
+    from voxgrasp.perception.shape_error import PAPER_SHAPE_ERROR
+
+    if not jit.aot_status()["used"]:
+        return f"(no ahead-of-time module: {jit.aot_status()['reason']})\n"
+    cfg = load_config(None)
+    names = ("box", "hollow_box", "ellipsoid", "sphere", "cylinders", "bottle")
+    clouds = {n: make_object(n, seed=0, shape_error=PAPER_SHAPE_ERROR) for n in names}
+    ms = {(n, m): [] for n in names for m in ("aot", "numba")}
+    before = os.environ.get("VOXGRASP_JIT")
+    try:
+        for _ in range(rounds):
+            for mode in ("aot", "numba"):
+                if mode == "numba":
+                    os.environ["VOXGRASP_JIT"] = "1"
+                else:
+                    os.environ.pop("VOXGRASP_JIT", None)
+                jit._STATUS.clear()
+                for n, cloud in clouds.items():
+                    plan(cloud, cfg, top=10)
+                    ts = []
+                    for _ in range(repeat):
+                        t0 = _time.perf_counter()
+                        plan(cloud, cfg, top=10)
+                        ts.append(_time.perf_counter() - t0)
+                    ms[(n, mode)].append(1000 * float(np.median(ts)))
+    finally:
+        os.environ.pop("VOXGRASP_JIT", None) if before is None else os.environ.__setitem__("VOXGRASP_JIT", before)
+        jit._STATUS.clear()
+    rows = []
+    for n in names:
+        a, b = float(np.median(ms[(n, "aot")])), float(np.median(ms[(n, "numba")]))
+        rows.append(f"| {n} | {a:.1f} | {b:.1f} | {a / b:.2f} |")
+    return (f"In one process, `plan()` with the default preset (the paper's shape error, seed 0), median of {repeat} plans "
+            f"per round, {rounds} alternating rounds:\n\n| object | ahead-of-time ms | numba ms | ratio |\n|---|---:|---:|---:|\n"
+            + "\n".join(rows) + "\n")
+
+
 def import_profile(argv: list[str], *, cwd: str | os.PathLike | None = None, top: int = 8) -> str:
     """Table: import time of one ``argv`` process (``python -X importtime``), summed by top-level package."""
     out = subprocess.run([argv[0], "-X", "importtime", *argv[1:]], capture_output=True, text=True, cwd=cwd, timeout=600)
@@ -178,7 +224,7 @@ if __name__ == "__main__":
             text = (f"# Start-up of a fresh process (issue 26)\n\n`python -m benchmarks.bench_startup --repeat {a.repeat} "
                     f"--out docs/startup.md` ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load average "
                     f"{os.getloadavg()[0]:.1f}): the same table as `make bench`'s, alone; compare rows of one run.\n\n"
-                    + bench_startup(a.repeat, tmp=d))
+                    + bench_startup(a.repeat, tmp=d) + "\n" + in_process())
     if a.out:
         Path(a.out).write_text(text)
     print(text)

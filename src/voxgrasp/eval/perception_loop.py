@@ -457,7 +457,8 @@ def ycb_view_count_figures(names, *, view_counts=(1, 2, 4, 8), seed: int = 0, si
 
 
 def strict_view_count_figures(names, *, view_counts=(1, 2, 4, 8), seed: int = 0, size=(640, 480), distance: float = 0.6,
-                              elevation_deg: float = 20.0, robot: bool = True, n_points: int = 10_000) -> list[dict]:
+                              elevation_deg: float = 20.0, robot: bool = True, n_points: int = 10_000,
+                              chosen_views: int = 4) -> list[dict]:
     """The grasp planned on the robot's own depth views against the grasp planned on the sampled cloud, both
     judged by the strict judge on the true mesh (issue 25, item 5).
 
@@ -468,6 +469,10 @@ def strict_view_count_figures(names, *, view_counts=(1, 2, 4, 8), seed: int = 0,
     the ``default`` preset plans on the model (desk at z = 0); the full-cloud plan uses ``n_points`` samples of
     the true surface without the underside and with the paper's shape error.  Judge:
     :class:`voxgrasp.sim.strict.StrictJudge` with the object's published mass (YCB) or the mass sweep.
+
+    With ``chosen_views`` > 0 the robot also chooses its views (:func:`next_view_loop` with
+    ``NbvConfig(max_views=chosen_views)``: it stops when the top grasp's contacts have been seen, or after
+    ``chosen_views``); ``chosen`` is that grasp's verdict and ``chosen_views_used`` how many views it took.
     """
     import dataclasses
 
@@ -528,5 +533,27 @@ def strict_view_count_figures(names, *, view_counts=(1, 2, 4, 8), seed: int = 0,
                 row[f"views_{n}"] = held(plan(model, pcfg, top=1))
             except VoxgraspError as exc:
                 row[f"views_{n}"] = f"error: {str(exc).splitlines()[0]}"
+        if chosen_views > 0:
+            row.update(_chosen_views(obj, lo, hi, seed=seed, size=size, distance=distance, pcfg=pcfg, reach=reach,
+                                     max_views=chosen_views, held=held))
         rows.append(row)
     return rows
+
+
+def _chosen_views(obj, lo, hi, *, seed, size, distance, pcfg, reach, max_views, held) -> dict:
+    """The robot's own choice of views (:func:`next_view_loop`) of a mesh object on the desk, its top grasp judged."""
+    import trimesh
+
+    from voxgrasp.perception.next_view import NbvConfig
+    from voxgrasp.sim.camera import desk_scene_xml
+
+    with tempfile.TemporaryDirectory(prefix="voxgrasp-nbv-") as tmp:
+        stl = Path(tmp) / "object.stl"
+        trimesh.Trimesh(obj.vertices, obj.faces, process=False).export(stl)
+        try:
+            out = next_view_loop(desk_scene_xml(mesh_file=stl, desk_size=2.0), lo, hi, size=size, distance=distance,
+                                 seed=seed, config=NbvConfig(max_views=max_views), pcfg=pcfg, reach=reach)
+        except VoxgraspError as exc:
+            return {"chosen": f"error: {str(exc).splitlines()[0]}", "chosen_views_used": 0}
+    return {"chosen": held(out["result"]), "chosen_views_used": out["views_used"],
+            "chosen_contacts_seen": bool(out["contacts_seen"])}
