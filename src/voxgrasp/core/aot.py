@@ -81,6 +81,7 @@ def build(config_paths=(), out_dir: Path = _HERE) -> dict:
         The manifest written.
     """
     from numba import types as nt
+    from numba.core.codegen import AOTCodeLibrary
     from numba.pycc import CC
 
     from voxgrasp.core.jit import _environment, source_stamp
@@ -92,6 +93,10 @@ def build(config_paths=(), out_dir: Path = _HERE) -> dict:
         cc = CC("_aot_kernels")
         cc.output_dir = tmp
         cc.target_cpu = "host"
+        # The kernels arrive as numba's JIT compiled and optimized them (their libraries are linked in); a second
+        # optimization of the whole module re-inlines the search kernel's separately vectorised passes and made
+        # it 5-10 % slower than numba's own code, so only the thin wrappers stay unoptimized
+        AOTCodeLibrary._optimize_final_module = lambda self: None
         for entry in KERNELS:
             mod_name, fn_name = entry.split(":")
             module = importlib.import_module(mod_name)
