@@ -195,3 +195,28 @@ def test_bad_workers_and_viewpoints_are_reported():
         estimate_normals(np.vstack([p, [[np.nan, 0, 0]]]))
     with pytest.raises(VoxgraspError, match="viewpoints"):
         orient_normals(p, p, viewpoints=np.zeros((0, 3)))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.integers(0, 2**62), max_size=300), st.sampled_from([1, 2**16, 2**40, 2**62]))
+def test_the_radix_argsort_is_numpys_stable_argsort(values, cap):
+    from voxgrasp.core.neighbours import _stable_argsort
+
+    key = np.array([v % cap for v in values], dtype=np.int64)
+    np.testing.assert_array_equal(_stable_argsort(key), np.argsort(key, kind="stable"))
+
+
+def test_row_gather_and_scatter_are_numpys():
+    from voxgrasp.core.neighbours import _bounds, _put_rows, _take_rows
+
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(500, 6))
+    order = rng.permutation(500)
+    np.testing.assert_array_equal(_take_rows(a, order), a[order])
+    out = np.empty_like(a)
+    out[order] = a
+    np.testing.assert_array_equal(_put_rows(a, order), out)
+    p = rng.normal(size=(400, 3))
+    lo, hi = _bounds(p)
+    np.testing.assert_array_equal(lo, p.min(axis=0))
+    np.testing.assert_array_equal(hi, p.max(axis=0))

@@ -64,7 +64,7 @@ def resolve_workers(workers: int) -> int:
     raise ValueError(f"workers must be -1 (all cores) or a positive integer, got {workers}")
 
 
-def grid_cell_size(points: np.ndarray, k: int, *, per_cell: float = 0.3, sample: int = 65_536) -> float:
+def grid_cell_size(points: np.ndarray, k: int, *, per_cell: float = 0.3, sample: int = 65_536, bounds=None) -> float:
     """Cell edge (metres) at which a cell holds about ``per_cell * k`` points.
 
     Measured on a strided sample of at most ``sample`` points: the mean number
@@ -78,6 +78,8 @@ def grid_cell_size(points: np.ndarray, k: int, *, per_cell: float = 0.3, sample:
         Metres.
     k : int
         Neighbourhood size.
+    bounds : (lo, hi), optional
+        The points' per-axis minimum and maximum, if known (:func:`_bounds`).
 
     Returns
     -------
@@ -86,7 +88,9 @@ def grid_cell_size(points: np.ndarray, k: int, *, per_cell: float = 0.3, sample:
         int64.  Any value gives exact neighbours; this one makes them fast.
     """
     n = len(points)
-    lo, hi = points.min(axis=0), points.max(axis=0)
+    if n == 0:
+        raise ValueError("no points")
+    lo, hi = bounds if bounds is not None else _bounds(np.ascontiguousarray(points, dtype=np.float64))
     extent = float((hi - lo).max())
     if extent <= 0.0:
         return 1.0  # all points coincide: one cell
@@ -125,6 +129,90 @@ def grid_cell_size(points: np.ndarray, k: int, *, per_cell: float = 0.3, sample:
         h = max(h_new, h_min)
         o = others(h)
     return float(min(max(h, h_min), extent))
+
+
+@numba.njit(cache=True, nogil=True)
+def _bounds(points):
+    """Per-axis minimum and maximum of (N, 3) points in one pass (numpy's axis-0 reductions stride over rows)."""
+    lo = points[0].copy()
+    hi = points[0].copy()
+    for i in range(1, points.shape[0]):
+        for a in range(3):
+            x = points[i, a]
+            if x < lo[a]:
+                lo[a] = x
+            if x > hi[a]:
+                hi[a] = x
+    return lo, hi
+
+
+@numba.njit(cache=True, nogil=True)
+def _cell_keys(points, lo, h):
+    """Each point's cell ``floor((p - lo) / h)`` (clipped to the last cell) as one int64 key, x major, and the dims."""
+    n = points.shape[0]
+    cell = np.empty((n, 3), np.int64)
+    dims = np.zeros(3, np.int64)
+    for i in range(n):
+        for a in range(3):
+            c = np.int64(np.floor((points[i, a] - lo[a]) / h))
+            cell[i, a] = c
+            if c + 1 > dims[a]:
+                dims[a] = c + 1
+    key = np.empty(n, np.int64)
+    for i in range(n):
+        cx = min(cell[i, 0], dims[0] - 1)
+        cy = min(cell[i, 1], dims[1] - 1)
+        cz = min(cell[i, 2], dims[2] - 1)
+        key[i] = (cx * dims[1] + cy) * dims[2] + cz
+    return key, dims
+
+
+@numba.njit(cache=True, nogil=True)
+def _stable_argsort(key):
+    """``np.argsort(key, kind="stable")`` of non-negative int64 keys: a least-significant-digit radix sort, 16 bits
+    a pass, as many passes as the largest key needs (two for a million cells; numpy sorts int64 by comparison)."""
+    n = key.shape[0]
+    order = np.arange(n)
+    if n == 0:
+        return order
+    top = key.max()
+    tmp = np.empty(n, np.int64)
+    count = np.empty(65537, np.int64)
+    shift = 0
+    while shift == 0 or (shift < 64 and (top >> shift) > 0):
+        count[:] = 0
+        for i in range(n):
+            count[((key[order[i]] >> shift) & 0xFFFF) + 1] += 1
+        for d in range(65536):
+            count[d + 1] += count[d]
+        for i in range(n):
+            j = order[i]
+            d = (key[j] >> shift) & 0xFFFF
+            tmp[count[d]] = j
+            count[d] += 1
+        order, tmp = tmp, order
+        shift += 16
+    return order
+
+
+@numba.njit(cache=True, nogil=True)
+def _take_rows(a, order):
+    """``a[order]`` for an (N, C) array (numpy's row gather is several times slower on 3-column rows)."""
+    out = np.empty((order.shape[0], a.shape[1]), a.dtype)
+    for j in range(order.shape[0]):
+        for c in range(a.shape[1]):
+            out[j, c] = a[order[j], c]
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _put_rows(a, order):
+    """``out[order] = a`` for an (N, C) array."""
+    out = np.empty_like(a)
+    for j in range(order.shape[0]):
+        for c in range(a.shape[1]):
+            out[order[j], c] = a[j, c]
+    return out
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -422,19 +510,16 @@ def knn_covariances(points: np.ndarray, k: int, *, workers: int = -1, cell_size:
     points = np.ascontiguousarray(points, dtype=np.float64)
     n = len(points)
     threads = resolve_workers(workers)
-    h = float(cell_size) if cell_size is not None else grid_cell_size(points, k)
-    lo = points.min(axis=0)
-    span = points.max(axis=0) - lo
+    lo, hi = _bounds(points)
+    h = float(cell_size) if cell_size is not None else grid_cell_size(points, k, bounds=(lo, hi))
+    span = hi - lo
     extent = float(span.max())
     # the column table has Dx * Dy entries: keep it within a few per point
     h = max(h, extent / (_MAX_CELLS_PER_AXIS - 2), float(np.sqrt(span[0] * span[1] / (4.0 * n + 1e6))), 1e-300)
-    cell = np.floor((points - lo) / h).astype(np.int64)
-    dims = cell.max(axis=0) + 1
-    np.minimum(cell, dims - 1, out=cell)
-    key = (cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]
-    order = np.argsort(key, kind="stable")
+    key, dims = _cell_keys(points, lo, h)
+    order = _stable_argsort(key)
     skey = key[order]
-    ps = points[order]
+    ps = _take_rows(points, order)
     first = np.flatnonzero(np.diff(skey)) + 1
     ukeys = np.concatenate([skey[:1], skey[first]])
     cell_start = np.concatenate([[0], first, [n]]).astype(np.int64)
@@ -454,6 +539,4 @@ def knn_covariances(points: np.ndarray, k: int, *, workers: int = -1, cell_size:
             jobs = [pool.submit(_covariances, *args, int(a), int(b), cov_sorted) for a, b in zip(edges[:-1], edges[1:])]
             for job in jobs:
                 job.result()
-    cov = np.empty_like(cov_sorted)
-    cov[order] = cov_sorted
-    return cov
+    return _put_rows(cov_sorted, order)
