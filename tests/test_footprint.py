@@ -147,3 +147,22 @@ def test_a_disc_that_touches_a_square_is_not_clear():
     grid = _one_cell()
     assert not footprint_clear(grid, np.array([[1.0, 0.75, 0.0]]), Footprint("disc", 0.25))[0]
     assert footprint_clear(grid, np.array([[1.0, 0.75 - 1e-6, 0.0]]), Footprint("disc", 0.25))[0]
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.floats(0.02, 0.5), st.integers(1, 30), st.integers(1, 30), st.integers(0, 10_000))
+def test_blocked_cells_equal_the_dilation_by_the_element_offset_by_offset(radius, h, w, seed):
+    # the oracle: OR of the padded occupancy shifted by every offset of the element (the definition, cell by cell)
+    rng = np.random.default_rng(seed)
+    occ = rng.random((h, w)) < 0.05
+    res = 0.05
+    grid = OccupancyMap(occ, res, np.zeros(2))
+    n = int(math.ceil(radius / res)) + 1
+    padded = np.pad(occ, n, constant_values=True)
+    want = np.zeros((h, w), bool)
+    for di in range(-n, n + 1):
+        for dj in range(-n, n + 1):
+            a, b = max(abs(di) - 1, 0) * res, max(abs(dj) - 1, 0) * res
+            if a ** 2 + b ** 2 < radius ** 2 or (di == 0 and dj == 0):
+                want |= padded[n + di: n + di + h, n + dj: n + dj + w]
+    np.testing.assert_array_equal(blocked_cells(grid, radius), want)

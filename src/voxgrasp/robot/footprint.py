@@ -151,16 +151,28 @@ def blocked_cells(grid, radius: float) -> np.ndarray:
     apart; a cell is blocked when an occupied cell lies at such a distance below ``radius`` (the occupied
     cells themselves included).
     """
-    from scipy.signal import fftconvolve
-
     res = grid.resolution
     n = int(math.ceil(radius / res)) + 1
     d = np.maximum(np.abs(np.arange(-n, n + 1)) - 1, 0) * res
     element = (d[:, None] ** 2 + d[None, :] ** 2) < radius ** 2
     element[n, n] = True
     # the outside of the map counts as occupied: pad it with a border of occupied cells
-    occ = np.pad(grid.occupied, n, constant_values=True).astype(np.float64)
-    return (fftconvolve(occ, element.astype(np.float64), mode="same") > 0.5)[n:-n, n:-n]
+    occ = np.pad(grid.occupied, n, constant_values=True)
+    H, W = grid.occupied.shape
+    # each row of the element is one run |dj| <= w (d grows with |dj|): the dilation is, per row offset di, a
+    # run of occupied cells in the row di away, counted from the padded rows' prefix sums (exact, no FFT)
+    prefix = np.zeros((occ.shape[0], occ.shape[1] + 1), np.int32)
+    np.cumsum(occ, axis=1, out=prefix[:, 1:])
+    cols = np.arange(W) + n  # the map's columns in the padded array
+    out = np.zeros((H, W), bool)
+    for i in range(2 * n + 1):
+        row = element[i]
+        if not row.any():
+            continue
+        w = int(np.flatnonzero(row).max()) - n
+        rows = prefix[i: i + H]  # padded row r + i holds the row di = i - n away from map row r
+        out |= (rows[:, cols + w + 1] - rows[:, cols - w]) > 0
+    return out
 
 
 def check_map_scale(grid, footprint: Footprint, path: str = "map") -> None:
