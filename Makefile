@@ -26,9 +26,8 @@ $(STAMP): pyproject.toml constraints.txt $(VIEWER_JS)
 	# compile the numba kernels into their cache now, not in the user's first plan
 	$(BIN)/python -m voxgrasp.core.warmup examples/balanced.toml
 	$(BIN)/python -m voxgrasp.robot.warmup
-	# and the core's and the robot's kernels into extension modules, so a plan need not import numba (core/aot.py)
+	# and the core's kernels into an extension module, so a plan process need not import numba (core/aot.py)
 	$(BIN)/python -m voxgrasp.core.aot examples/balanced.toml
-	$(BIN)/python -m voxgrasp.robot.aot
 	touch $(STAMP)
 
 viewer: $(VIEWER_JS)

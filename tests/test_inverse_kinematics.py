@@ -117,20 +117,3 @@ def test_bad_ik_input(katana):
         solve_ik(katana, np.eye(3))
     with pytest.raises(VoxgraspError):
         IKConfig(position_tolerance=0)
-
-
-@settings(max_examples=50, deadline=None)
-@given(st.integers(1, 8), st.integers(0, 10_000), st.floats(1e-12, 1.0))
-def test_the_damped_step_solve_matches_numpy(n, seed, lam2):
-    from voxgrasp.robot.inverse_kinematics import _spd_solve
-
-    rng = np.random.default_rng(seed)
-    J = rng.normal(size=(6, n))
-    H = J.T @ J + lam2 * np.eye(n)  # the step's matrix: symmetric positive definite
-    g = rng.normal(size=n)
-    x = _spd_solve(H, g)
-    # backward stable: the residual is rounding-sized against |H| |x| (H may be nearly singular: rank 6 for n > 6)
-    residual = np.linalg.norm(H @ x - g)
-    assert residual <= 1e-10 * (np.linalg.norm(H) * np.linalg.norm(x) + np.linalg.norm(g))
-    if np.linalg.cond(H) < 1e8:
-        np.testing.assert_allclose(x, np.linalg.solve(H, g), rtol=1e-6, atol=1e-9 * np.abs(x).max())

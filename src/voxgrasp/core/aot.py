@@ -1,15 +1,14 @@
 """Build the core's kernels ahead of time into an extension module, at set-up (numba's ``pycc``).
 
-``python -m voxgrasp.core.aot [CONFIG.toml ...]`` (the Makefile's venv step runs it after the warm-ups)
+``python -m voxgrasp.core.aot [CONFIG.toml ...]`` (the Makefile's venv step runs it after the warm-up)
 plans the warm-up's boxes through numba (:func:`voxgrasp.core.warmup.warm_up`) to learn the argument types
 a plan passes each kernel, then compiles, for every kernel and type, a wrapper that takes the kernel's
 arguments with its tuples flattened and calls the kernel (numba compiles the kernel itself with its own
 options, for this machine's CPU).  It writes ``_aot_kernels*.so`` beside this file, then the manifest
-``_aot_kernels.json`` (the module's name, the kernels, their argument types, a digest of their sources, the
-Python, numpy and CPU they were built for); :mod:`voxgrasp.core.jit` uses the module only when the manifest
-matches.  A process that plans through it does not import numba: a plan process starts about three times
-as fast (docs/bench.md).  :func:`build` serves any package: :mod:`voxgrasp.robot.aot` builds the robot's
-kernels into ``voxgrasp/robot/`` the same way.
+``_aot_kernels.json`` (the kernels, their argument types, a digest of their sources, the Python, numpy and
+CPU they were built for); :mod:`voxgrasp.core.jit` uses the module only when the manifest matches.  A
+process that plans through it does not import numba: a plan process starts about twice as fast
+(docs/bench.md).
 
 Without a C compiler the build fails with one line and set-up goes on: plans then run through numba's
 cache as before.
@@ -27,9 +26,9 @@ import tempfile
 import time
 from pathlib import Path
 
-__all__ = ["KERNELS", "build", "run"]
+__all__ = ["KERNELS", "build"]
 
-#: The core's kernels compiled ahead of time: ``module:function`` (every kernel a plan calls).
+#: The kernels compiled ahead of time: ``module:function`` (every kernel a plan calls).
 KERNELS = (
     "voxgrasp.core.voxel_fill:_run_filter",
     "voxgrasp.core.voxel_fill:_flood",
@@ -39,6 +38,8 @@ KERNELS = (
     "voxgrasp.core.scoring.gravity_balance:_f2_kernel",
 )
 
+_HERE = Path(__file__).resolve().parent
+
 
 def _spec(t) -> list:
     """The type check :mod:`voxgrasp.core.jit` makes for an argument of numba type ``t``."""
@@ -46,13 +47,15 @@ def _spec(t) -> list:
     from numba import types as nt
 
     if isinstance(t, nt.Array):
-        return ["array", np.dtype(str(t.dtype)).str, t.ndim, t.layout]
+        if t.layout != "C":
+            raise ValueError(f"{t}: only C-contiguous arrays are compiled ahead of time")
+        return ["array", np.dtype(str(t.dtype) if t.dtype != nt.boolean else "bool").str, t.ndim]
     if isinstance(t, nt.Boolean):
-        return ["bool", "", 0, ""]
+        return ["bool", "", 0]
     if isinstance(t, nt.Integer):
-        return ["int", "", 0, ""]
+        return ["int", "", 0]
     if isinstance(t, nt.Float):
-        return ["float", "", 0, ""]
+        return ["float", "", 0]
     raise ValueError(f"{t}: no ahead-of-time argument type")
 
 
@@ -62,18 +65,15 @@ def _writable(t):
     return t.copy(readonly=False) if isinstance(t, nt.Array) and not t.mutable else t
 
 
-def build(kernels, package: str, warm) -> dict:
-    """Learn the kernels' argument types from ``warm()``, compile them, and write the package's module and manifest.
+def build(config_paths=(), out_dir: Path = _HERE) -> dict:
+    """Learn the kernels' argument types from the warm-up's plans, compile them, and write the module and manifest.
 
     Parameters
     ----------
-    kernels : sequence of str
-        ``module:function`` of every kernel (each a :class:`voxgrasp.core.jit.Kernel`) in ``package``.
-    package : str
-        The package the module is written into (``voxgrasp.core``: ``voxgrasp/core/_aot_kernels*.so``).
-    warm : callable
-        Runs the kernels through numba (after :func:`voxgrasp.core.jit.use_numba_only`), so that their
-        dispatchers hold every argument type a real call passes.
+    config_paths : sequence of path-like
+        TOML configuration files planned with besides the defaults (:func:`voxgrasp.core.warmup.warm_up`).
+    out_dir : Path
+        Where the module and manifest are written (this package's directory by default).
 
     Returns
     -------
@@ -84,13 +84,11 @@ def build(kernels, package: str, warm) -> dict:
     from numba.core.codegen import AOTCodeLibrary
     from numba.pycc import CC
 
-    from voxgrasp.core.jit import MANIFEST_NAME, Kernel, _environment, source_stamp, use_numba_only
+    from voxgrasp.core.jit import _environment, source_stamp
+    from voxgrasp.core.warmup import warm_up
 
-    out_dir = Path(importlib.import_module(package).__file__).resolve().parent
-    use_numba_only()
-    warm()
+    warm_up(config_paths)  # through numba (it says so), whose dispatchers record the types
     exports, sources = [], set()
-    manifest_path = out_dir / MANIFEST_NAME
     with tempfile.TemporaryDirectory() as tmp:
         cc = CC("_aot_kernels")
         cc.output_dir = tmp
@@ -99,14 +97,11 @@ def build(kernels, package: str, warm) -> dict:
         # optimization of the whole module re-inlines the search kernel's separately vectorised passes and made
         # it 5-10 % slower than numba's own code, so only the thin wrappers stay unoptimized
         AOTCodeLibrary._optimize_final_module = lambda self: None
-        for entry in kernels:
+        for entry in KERNELS:
             mod_name, fn_name = entry.split(":")
             module = importlib.import_module(mod_name)
-            sources.add(Path(module.__file__).resolve().relative_to(out_dir).as_posix())
-            obj = getattr(module, fn_name)
-            dispatcher = obj.dispatcher if isinstance(obj, Kernel) else obj  # a callee's global is its dispatcher
-            if not dispatcher.signatures:
-                raise ValueError(f"{entry}: the warm-up never called it")
+            sources.add(Path(module.__file__).resolve().relative_to(_HERE).as_posix())
+            dispatcher = getattr(module, fn_name).dispatcher
             seen = set()
             for i, sig in enumerate(dispatcher.signatures):
                 flat, groups = [], []
@@ -134,39 +129,32 @@ def build(kernels, package: str, warm) -> dict:
         cc.compile()
         suffix = sysconfig.get_config_var("EXT_SUFFIX")
         built = Path(tmp) / f"_aot_kernels{suffix}"
+        manifest_path = out_dir / "_aot_kernels.json"
         manifest_path.unlink(missing_ok=True)  # the old manifest never describes the new module
         shutil.move(str(built), out_dir / built.name)
     import numba
 
-    manifest = {"module": f"{package}._aot_kernels", "numba": numba.__version__, "sources": sorted(sources),
-                "stamp": source_stamp([out_dir / s for s in sources]), "environment": _environment(), "exports": exports}
+    manifest = {"numba": numba.__version__, "sources": sorted(sources),
+                "stamp": source_stamp([_HERE / s for s in sources]), "environment": _environment(), "exports": exports}
     tmp_manifest = manifest_path.with_suffix(".json.part")
     tmp_manifest.write_text(json.dumps(manifest, indent=1))
     tmp_manifest.replace(manifest_path)
     return manifest
 
 
-def run(kernels, package: str, warm, prog: str) -> int:
-    """:func:`build`, reported in one line; a failure is reported and set-up goes on (exit 0): numba's cache serves."""
-    t0 = time.perf_counter()
-    try:
-        manifest = build(kernels, package, warm)
-    except Exception as exc:  # set-up goes on without it: the kernels then load from numba's cache
-        print(f"{prog}: ahead-of-time build failed, the kernels will load from numba's cache: "
-              f"{type(exc).__name__}: {exc}", file=sys.stderr)
-        return 0
-    print(f"voxgrasp ahead-of-time kernels of {package}: {len(manifest['exports'])} functions "
-          f"({time.perf_counter() - t0:.1f} s)")
-    return 0
-
-
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m voxgrasp.core.aot", description=__doc__.split("\n\n")[0])
     parser.add_argument("config", nargs="*", help="TOML configuration files to plan with besides the defaults")
     args = parser.parse_args(argv)
-    from voxgrasp.core.warmup import warm_up
-
-    return run(KERNELS, "voxgrasp.core", lambda: warm_up(args.config), "python -m voxgrasp.core.aot")
+    t0 = time.perf_counter()
+    try:
+        manifest = build(args.config)
+    except Exception as exc:  # set-up goes on without it: plans then load numba's cache
+        print(f"voxgrasp ahead-of-time build failed, plans will use numba's cache: {type(exc).__name__}: {exc}",
+              file=sys.stderr)
+        return 0
+    print(f"voxgrasp ahead-of-time kernels: {len(manifest['exports'])} functions ({time.perf_counter() - t0:.1f} s)")
+    return 0
 
 
 if __name__ == "__main__":

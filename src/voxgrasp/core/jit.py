@@ -4,12 +4,11 @@ The core's kernels (the candidate search, the surface gap, F2, the voxel fill) a
 :func:`njit`, which takes numba's ``njit`` options but creates nothing at import.  On the first call of
 a :class:`Kernel`:
 
-* if set-up built the ahead-of-time module of the kernel's package (``_aot_kernels*.so`` and its manifest
-  ``_aot_kernels.json`` in ``voxgrasp/core/`` or ``voxgrasp/robot/``: :mod:`voxgrasp.core.aot`,
-  :mod:`voxgrasp.robot.aot`, run by the Makefile's venv step) and its manifest matches these sources, this
-  Python, numpy and CPU, and the arguments' types are ones it was built for, the call goes to that module's
-  machine code, and numba is not imported at all (numba's import and its first dispatch cost a plan
-  process about 1 s of its start-up);
+* if set-up built the ahead-of-time module (:mod:`voxgrasp.core.aot`: ``python -m voxgrasp.core.aot``,
+  run by the Makefile's venv step) and its manifest matches these sources, this Python and this numba,
+  and the arguments' types are ones it was built for, the call goes to that module's machine code, and
+  numba is not imported at all (numba's import and its first dispatch cost a plan process about 0.6 s
+  of its start-up);
 * else the function is compiled, or loaded from numba's on-disk cache, by numba as any ``@numba.njit``
   function (``cache=True`` is passed through): the same code, a slower start.
 
@@ -32,12 +31,11 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["njit", "Kernel", "aot_status", "use_numba_only", "MANIFEST_NAME", "source_stamp"]
+__all__ = ["njit", "Kernel", "aot_status", "use_numba_only", "AOT_MODULE", "source_stamp"]
 
-#: The manifest of a package's ahead-of-time module, beside the module (see :mod:`voxgrasp.core.aot`).
-MANIFEST_NAME = "_aot_kernels.json"
-_ROOT = Path(__file__).resolve().parents[1]  # the voxgrasp package
-_UNSET = object()
+#: The ahead-of-time module's name (beside this file; see :mod:`voxgrasp.core.aot`).
+AOT_MODULE = "voxgrasp.core._aot_kernels"
+_MANIFEST = Path(__file__).with_name("_aot_kernels.json")
 
 
 class Kernel:
@@ -53,7 +51,6 @@ class Kernel:
         self.options = options
         self.name = f"{py_func.__module__}.{py_func.__qualname__}"
         self._dispatcher = None
-        self._home = _UNSET  # the package directory whose manifest may hold this kernel, once looked up
         self.__doc__ = py_func.__doc__
         self.__name__ = py_func.__name__
         self.__qualname__ = py_func.__qualname__
@@ -74,23 +71,16 @@ class Kernel:
         return self._dispatcher
 
     def __call__(self, *args):
-        if self._home is _UNSET:
-            self._home = _package_dir(self.py_func.__module__)
-        status = _status(self._home)
-        fast = status["fast"].get(self.name)
-        if fast is not None:  # kernels of plain arguments, called often (the robot's IK): one generated check
-            out = fast(*args)
-            if out is not _MISS:
-                return out
-        else:
-            for specs, groups, fn in status["entries"].get(self.name, ()):
-                flat = _flatten(args, groups)
-                if flat is not None and _matches(flat, specs):
-                    return fn(*flat)
+        if not _STATUS:
+            _STATUS.update(_load())
+        for specs, groups, fn in _STATUS["entries"].get(self.name, ()):
+            flat = _flatten(args, groups)
+            if flat is not None and _matches(flat, specs):
+                return fn(*flat)
         return self.dispatcher(*args)
 
     def __getattr__(self, attr):
-        if attr.startswith("__") or attr in ("py_func", "options", "name", "_dispatcher", "_home"):
+        if attr.startswith("__") or attr in ("py_func", "options", "name", "_dispatcher"):
             raise AttributeError(attr)
         return getattr(self.dispatcher, attr)
 
@@ -126,11 +116,9 @@ def _matches(flat, specs) -> bool:
     """Whether every argument has the type the compiled function was built for."""
     if len(flat) != len(specs):
         return False
-    for a, (kind, dtype, ndim, layout) in zip(flat, specs):
+    for a, (kind, dtype, ndim) in zip(flat, specs):
         if kind == "array":
-            if not (isinstance(a, np.ndarray) and a.dtype.str == dtype and a.ndim == ndim):
-                return False
-            if (layout == "C" and not a.flags.c_contiguous) or (layout == "F" and not a.flags.f_contiguous):
+            if not (isinstance(a, np.ndarray) and a.dtype.str == dtype and a.ndim == ndim and a.flags.c_contiguous):
                 return False
         elif kind == "float":
             if not isinstance(a, (float, int, np.floating, np.integer)) or isinstance(a, (bool, np.bool_)):
@@ -144,46 +132,6 @@ def _matches(flat, specs) -> bool:
         else:
             return False
     return True
-
-
-_MISS = object()
-_FLOATS = (float, int, np.floating, np.integer)
-_INTS = (int, np.integer)
-_BOOLS = (bool, np.bool_)
-
-
-def _fast_call(entries):
-    """One function that calls the first entry whose argument types fit, else returns ``_MISS`` (entries whose
-    arguments are all plain: arrays and numbers, no tuples).  Generated, so a call costs a few attribute tests
-    per argument instead of a loop over specs (the robot's IK calls its kernels tens of thousands of times)."""
-    arity = {len(specs) for specs, _, _ in entries}
-    if len(arity) != 1:
-        return None
-    names = [f"a{i}" for i in range(arity.pop())]
-    lines = [f"def fast({', '.join(names)}):"]
-    env = {"_nd": np.ndarray, "_MISS": _MISS, "_FLOATS": _FLOATS, "_INTS": _INTS, "_BOOLS": _BOOLS}
-    for e, (specs, _, fn) in enumerate(entries):
-        tests = []
-        for a, (kind, dtype, ndim, layout) in zip(names, specs):
-            if kind == "array":
-                t = f"type({a}) is _nd and {a}.dtype.num == {np.dtype(dtype).num} and {a}.ndim == {ndim}"
-                if np.dtype(dtype).byteorder not in "=|":
-                    t += f" and {a}.dtype.str == {dtype!r}"
-                t += {"C": f" and {a}.flags.c_contiguous", "F": f" and {a}.flags.f_contiguous"}.get(layout, "")
-            elif kind == "float":
-                t = f"isinstance({a}, _FLOATS) and not isinstance({a}, _BOOLS)"
-            elif kind == "int":
-                t = f"isinstance({a}, _INTS) and not isinstance({a}, _BOOLS)"
-            elif kind == "bool":
-                t = f"isinstance({a}, _BOOLS)"
-            else:
-                return None
-            tests.append(f"({t})")
-        env[f"_f{e}"] = fn
-        lines.append(f"    if {' and '.join(tests) or 'True'}:\n        return _f{e}({', '.join(names)})")
-    lines.append("    return _MISS")
-    exec("\n".join(lines), env)
-    return env["fast"]
 
 
 def source_stamp(files) -> str:
@@ -217,68 +165,40 @@ def _cpu_flags() -> str:
     return platform.processor() or platform.machine()
 
 
-_STATUS: dict = {}  # package directory -> {"used", "reason", "entries"}
+_STATUS: dict = {}
 
 
-def _package_dir(module_name: str) -> Path | None:
-    """The nearest directory, from the module's up to the voxgrasp package, that holds an ahead-of-time manifest."""
-    module = sys.modules.get(module_name)
-    path = getattr(module, "__file__", None)
-    if path is None:
-        return None
-    d = Path(path).resolve().parent
-    while d == _ROOT or _ROOT in d.parents:
-        if (d / MANIFEST_NAME).exists():
-            return d
-        if d == _ROOT:
-            break
-        d = d.parent
-    return None
-
-
-def _status(package_dir: Path | None) -> dict:
-    st = _STATUS.get(package_dir)
-    if st is None:
-        st = _STATUS[package_dir] = _load(package_dir)
-    return st
-
-
-def aot_status(package: str = "voxgrasp.core") -> dict:
-    """Whether a package's ahead-of-time module is used, and why not if it is not (``{"used": bool, "reason": str}``)."""
-    importlib.import_module(package)
-    d = Path(sys.modules[package].__file__).resolve().parent
-    return {k: v for k, v in _status(d if (d / MANIFEST_NAME).exists() else None).items() if k not in ("entries", "fast")}
+def aot_status() -> dict:
+    """Whether the ahead-of-time module is used, and why not if it is not (``{"used": bool, "reason": str}``)."""
+    if not _STATUS:
+        _STATUS.update(_load())
+    return {k: v for k, v in _STATUS.items() if k != "entries"}
 
 
 def use_numba_only() -> None:
     """From now on in this process (and its children), call every kernel through numba (``VOXGRASP_JIT=1``)."""
     os.environ["VOXGRASP_JIT"] = "1"
     _STATUS.clear()
+    _STATUS.update(_load())
 
 
-def _load(package_dir: Path | None) -> dict:
+def _load() -> dict:
     if os.environ.get("VOXGRASP_JIT", "") not in ("", "0"):
-        return {"used": False, "reason": "VOXGRASP_JIT is set", "entries": {}, "fast": {}}
-    if package_dir is None:
-        return {"used": False, "reason": "not built (python -m voxgrasp.core.aot, python -m voxgrasp.robot.aot)", "entries": {}, "fast": {}}
+        return {"used": False, "reason": "VOXGRASP_JIT is set", "entries": {}}
+    if not _MANIFEST.exists():
+        return {"used": False, "reason": "not built (python -m voxgrasp.core.aot)", "entries": {}}
     try:
-        manifest = json.loads((package_dir / MANIFEST_NAME).read_text())
-        files = [package_dir / f for f in manifest["sources"]]
+        manifest = json.loads(_MANIFEST.read_text())
+        files = [Path(__file__).parent / f for f in manifest["sources"]]
         if manifest["stamp"] != source_stamp(files):
-            return {"used": False, "reason": "the kernels' sources changed since it was built", "entries": {}, "fast": {}}
+            return {"used": False, "reason": "the kernels' sources changed since it was built", "entries": {}}
         if manifest["environment"] != _environment():
-            return {"used": False, "reason": "built for another Python, numpy or CPU", "entries": {}, "fast": {}}
-        module = importlib.import_module(manifest["module"])
-        entries: dict = {}
-        for e in manifest["exports"]:
-            specs = [tuple(x) for x in e["specs"]]
-            entries.setdefault(e["kernel"], []).append((specs, e["groups"], getattr(module, e["symbol"])))
-    except (OSError, ValueError, KeyError, TypeError, ImportError, AttributeError) as exc:
-        return {"used": False, "reason": f"unusable: {exc}", "entries": {}, "fast": {}}
-    fast = {}
-    for name, es in entries.items():
-        if all(g < 0 for _, groups, _ in es for g in groups):
-            f = _fast_call(es)
-            if f is not None:
-                fast[name] = f
-    return {"used": True, "reason": f"built with numba {manifest['numba']}", "entries": entries, "fast": fast}
+            return {"used": False, "reason": "built for another Python, numpy or CPU", "entries": {}}
+        module = importlib.import_module(AOT_MODULE)
+    except (OSError, ValueError, KeyError, ImportError) as exc:
+        return {"used": False, "reason": f"unusable: {exc}", "entries": {}}
+    entries: dict = {}
+    for e in manifest["exports"]:
+        specs = [tuple(s) for s in e["specs"]]
+        entries.setdefault(e["kernel"], []).append((specs, e["groups"], getattr(module, e["symbol"])))
+    return {"used": True, "reason": f"built with numba {manifest['numba']}", "entries": entries}

@@ -30,10 +30,10 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from voxgrasp.core.errors import VoxgraspError
-from voxgrasp.core.jit import njit
 from voxgrasp.robot.footprint import Footprint, blocked_cells, check_map_scale, footprint_clear, refine_map
 
 __all__ = ["OccupancyMap", "read_map", "empty_map", "CostField", "cost_field", "BaseConfig",
@@ -260,7 +260,7 @@ class CostField:
         return length + self.yaw_weight * dyaw, p
 
 
-@njit(cache=True)
+@numba.njit(cache=True)
 def _visible_nb(ax, ay, bx, by, blocked, x0, y0, res):
     """No blocked cell on the segment a→b (world metres), sampled every quarter cell."""
     h, w = blocked.shape
@@ -274,7 +274,7 @@ def _visible_nb(ax, ay, bx, by, blocked, x0, y0, res):
     return True
 
 
-@njit(cache=True)
+@numba.njit(cache=True)
 def _string_pull_nb(pts, blocked, x0, y0, res):
     """Indices of the points kept by line-of-sight shortening (two passes)."""
     n = pts.shape[0]

@@ -23,10 +23,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from voxgrasp.core.errors import VoxgraspError
-from voxgrasp.core.jit import njit
 from voxgrasp.robot.model import Robot
 
 __all__ = ["IKConfig", "IKResult", "solve_ik", "solve_ik_batch", "pose_error"]
@@ -108,39 +108,7 @@ class IKResult:
         return self.solved if mode == "exact" else self.approximate
 
 
-@njit(cache=True)
-def _spd_solve(H, g):
-    """x with H x = g for a symmetric positive definite H (n × n, small): Cholesky, in place of LAPACK's solve
-    (numba's LAPACK calls look the library up through Python on every call when compiled ahead of time)."""
-    n = g.size
-    L = np.zeros((n, n))
-    for j in range(n):
-        d = H[j, j]
-        for k in range(j):
-            d -= L[j, k] * L[j, k]
-        d = np.sqrt(d)
-        L[j, j] = d
-        for i in range(j + 1, n):
-            acc = H[i, j]
-            for k in range(j):
-                acc -= L[i, k] * L[j, k]
-            L[i, j] = acc / d
-    y = np.empty(n)
-    for i in range(n):
-        acc = g[i]
-        for k in range(i):
-            acc -= L[i, k] * y[k]
-        y[i] = acc / L[i, i]
-    x = np.empty(n)
-    for i in range(n - 1, -1, -1):
-        acc = y[i]
-        for k in range(i + 1, n):
-            acc -= L[k, i] * x[k]
-        x[i] = acc / L[i, i]
-    return x
-
-
-@njit(cache=True)
+@numba.njit(cache=True)
 def _lm_update(q, J, e, wd, lam2, active_idx, lo, hi, step_limit):
     """q + Δq over the active joints, clipped to the limits, with
     Δq = (Jaᵀ W Ja + λ² I)⁻¹ Jaᵀ W e (Ja: the active columns of J (6, nq), W = diag(wd))."""
@@ -159,7 +127,7 @@ def _lm_update(q, J, e, wd, lam2, active_idx, lo, hi, step_limit):
             H[a, b] = acc
             H[b, a] = acc
         H[a, a] += lam2
-    dq = _spd_solve(H, g)
+    dq = np.linalg.solve(H, g)
     big = np.abs(dq).max()
     if big > step_limit:
         dq *= step_limit / big
@@ -170,7 +138,7 @@ def _lm_update(q, J, e, wd, lam2, active_idx, lo, hi, step_limit):
     return qn
 
 
-@njit(cache=True)
+@numba.njit(cache=True)
 def _error(pt, Rt, p, R, e):
     """Fill e (6,) with (p* − p, log(R* Rᵀ)); return (|e_p|², |e_r|²)."""
     for k in range(3):

@@ -25,9 +25,6 @@ __all__ = ["warm_up"]
 def warm_up() -> dict[str, tuple[int, int]]:
     """Place the mobile Katana for the box's best grasps; per numba function of the robot package,
     the number of signatures loaded from the cache and the number compiled."""
-    from voxgrasp.core.jit import use_numba_only
-
-    use_numba_only()  # numba's cache is what this fills, even where the ahead-of-time modules exist
     config = PlanConfig()
     result = plan(box_cloud(rng=np.random.default_rng(0)), config, top=5)
     cfg = RobotSearchConfig(name="katana-mobile", map=example_room_path(), start=EXAMPLE_ROOM_START, object_pose=EXAMPLE_ROOM_OBJECT)
