@@ -163,7 +163,6 @@ def blocked_cells(grid, radius: float) -> np.ndarray:
     # run of occupied cells in the row di away, counted from the padded rows' prefix sums (exact, no FFT)
     prefix = np.zeros((occ.shape[0], occ.shape[1] + 1), np.int32)
     np.cumsum(occ, axis=1, out=prefix[:, 1:])
-    cols = np.arange(W) + n  # the map's columns in the padded array
     out = np.zeros((H, W), bool)
     for i in range(2 * n + 1):
         row = element[i]
@@ -171,7 +170,8 @@ def blocked_cells(grid, radius: float) -> np.ndarray:
             continue
         w = int(np.flatnonzero(row).max()) - n
         rows = prefix[i: i + H]  # padded row r + i holds the row di = i - n away from map row r
-        out |= (rows[:, cols + w + 1] - rows[:, cols - w]) > 0
+        # occupied cells among padded columns c + n - w ... c + n + w, for the map's columns c (slices, no gather)
+        out |= (rows[:, n + w + 1: n + w + 1 + W] - rows[:, n - w: n - w + W]) > 0
     return out
 
 
