@@ -5,9 +5,9 @@ The core's kernels (the candidate search, the surface gap, F2, the voxel fill) a
 a :class:`Kernel`:
 
 * if set-up built the ahead-of-time module (:mod:`voxgrasp.core.aot`: ``python -m voxgrasp.core.aot``,
-  run by the Makefile's venv step) and its manifest matches these sources, this Python and this numba,
+  run by the Makefile's venv step) and its manifest matches these sources, this Python, numpy and CPU,
   and the arguments' types are ones it was built for, the call goes to that module's machine code, and
-  numba is not imported at all (numba's import and its first dispatch cost a plan process about 0.6 s
+  numba is not imported at all (numba's import and its first dispatch cost a plan process about 1 s
   of its start-up);
 * else the function is compiled, or loaded from numba's on-disk cache, by numba as any ``@numba.njit``
   function (``cache=True`` is passed through): the same code, a slower start.
