@@ -153,7 +153,10 @@ def in_process(repeat: int = 7, rounds: int = 3) -> str:
                         ts.append(_time.perf_counter() - t0)
                     ms[(n, mode)].append(1000 * float(np.median(ts)))
     finally:
-        os.environ.pop("VOXGRASP_JIT", None) if before is None else os.environ.__setitem__("VOXGRASP_JIT", before)
+        if before is None:
+            os.environ.pop("VOXGRASP_JIT", None)
+        else:
+            os.environ["VOXGRASP_JIT"] = before
         jit._STATUS.clear()
     rows = []
     for n in names:

@@ -65,15 +65,13 @@ def _writable(t):
     return t.copy(readonly=False) if isinstance(t, nt.Array) and not t.mutable else t
 
 
-def build(config_paths=(), out_dir: Path = _HERE) -> dict:
+def build(config_paths=()) -> dict:
     """Learn the kernels' argument types from the warm-up's plans, compile them, and write the module and manifest.
 
     Parameters
     ----------
     config_paths : sequence of path-like
         TOML configuration files planned with besides the defaults (:func:`voxgrasp.core.warmup.warm_up`).
-    out_dir : Path
-        Where the module and manifest are written (this package's directory by default).
 
     Returns
     -------
@@ -129,9 +127,9 @@ def build(config_paths=(), out_dir: Path = _HERE) -> dict:
         cc.compile()
         suffix = sysconfig.get_config_var("EXT_SUFFIX")
         built = Path(tmp) / f"_aot_kernels{suffix}"
-        manifest_path = out_dir / "_aot_kernels.json"
+        manifest_path = _HERE / "_aot_kernels.json"  # beside this file, where core/jit.py looks
         manifest_path.unlink(missing_ok=True)  # the old manifest never describes the new module
-        shutil.move(str(built), out_dir / built.name)
+        shutil.move(str(built), _HERE / built.name)
     import numba
 
     manifest = {"numba": numba.__version__, "sources": sorted(sources),

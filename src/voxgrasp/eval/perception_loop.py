@@ -18,6 +18,7 @@ replace it (poses from forward kinematics) without changing these functions, whi
 
 from __future__ import annotations
 
+import contextlib
 import os
 import tempfile
 import time
@@ -393,20 +394,30 @@ def ycb_next_view_figures(names, *, seed: int = 0, size=(640, 480), distance: fl
 
 
 
-def _noisy_depth_views(obj, world2cams, intr, rng) -> list:
-    """The object's mesh on the desk scene rendered from each ``world2cam`` (object frame), with the sensor's noise."""
+@contextlib.contextmanager
+def _mesh_desk_scene(obj):
+    """The MuJoCo desk scene (:func:`voxgrasp.sim.camera.desk_scene_xml`) with the object's mesh, valid inside the block
+    (the mesh is written to a temporary STL file the scene refers to)."""
     import trimesh
 
+    from voxgrasp.sim.camera import desk_scene_xml
+
+    with tempfile.TemporaryDirectory(prefix="voxgrasp-scene-") as tmp:
+        stl = Path(tmp) / "object.stl"
+        trimesh.Trimesh(obj.vertices, obj.faces, process=False).export(stl)
+        yield desk_scene_xml(mesh_file=stl, desk_size=2.0)
+
+
+def _noisy_depth_views(obj, world2cams, intr, rng) -> list:
+    """The object's mesh on the desk scene rendered from each ``world2cam`` (object frame), with the sensor's noise."""
     from voxgrasp.perception.depth import Camera, View
     from voxgrasp.perception.fusion import DepthNoise, noisy_depth
-    from voxgrasp.sim.camera import SceneRenderer, desk_scene_xml
+    from voxgrasp.sim.camera import SceneRenderer
 
     w, h = intr.width, intr.height
     views = []
-    with tempfile.TemporaryDirectory(prefix="voxgrasp-views-") as tmp:
-        stl = Path(tmp) / "object.stl"
-        trimesh.Trimesh(obj.vertices, obj.faces, process=False).export(stl)
-        with SceneRenderer(desk_scene_xml(mesh_file=stl, desk_size=2.0), intr) as r:
+    with _mesh_desk_scene(obj) as scene:
+        with SceneRenderer(scene, intr) as r:
             for w2c in world2cams:
                 cam = Camera(fx=intr.fy, fy=intr.fy, cx=w / 2 - 0.5, cy=h / 2 - 0.5, width=w, height=h, cam2world=np.linalg.inv(w2c))
                 d = noisy_depth(r.render(w2c).depth, cam, DepthNoise(), rng)
@@ -542,16 +553,11 @@ def strict_view_count_figures(names, *, view_counts=(1, 2, 4, 8), seed: int = 0,
 
 def _chosen_views(obj, lo, hi, *, seed, size, distance, pcfg, reach, max_views, held) -> dict:
     """The robot's own choice of views (:func:`next_view_loop`) of a mesh object on the desk, its top grasp judged."""
-    import trimesh
-
     from voxgrasp.perception.next_view import NbvConfig
-    from voxgrasp.sim.camera import desk_scene_xml
 
-    with tempfile.TemporaryDirectory(prefix="voxgrasp-nbv-") as tmp:
-        stl = Path(tmp) / "object.stl"
-        trimesh.Trimesh(obj.vertices, obj.faces, process=False).export(stl)
+    with _mesh_desk_scene(obj) as scene:
         try:
-            out = next_view_loop(desk_scene_xml(mesh_file=stl, desk_size=2.0), lo, hi, size=size, distance=distance,
+            out = next_view_loop(scene, lo, hi, size=size, distance=distance,
                                  seed=seed, config=NbvConfig(max_views=max_views), pcfg=pcfg, reach=reach)
         except VoxgraspError as exc:
             return {"chosen": f"error: {str(exc).splitlines()[0]}", "chosen_views_used": 0}
